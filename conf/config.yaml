@@ -1,0 +1,18 @@
+# Root of the Hydra composition. DVC composes this into params.yaml on every `dvc exp run`
+# (.dvc/config: hydra.enabled). `dvc repro` reads the committed params.yaml.
+defaults:
+  - paths: default
+  - robot: ur5
+  - gripper: four_cup
+  - object: steel_block
+  - cell: nominal
+  - collect: boundary_search
+  - ingest: default
+  - label: default
+  - model: mlp
+  - planner: default
+  - problem: paper
+  - experiment: paper
+  - _self_
+
+seed: 20230601

@@ -1,0 +1,77 @@
+"""The ``gompst`` command.
+
+Every subcommand prints one JSON object as its last stdout line and exits 0 on success, 2 on bad
+input (a message on stderr naming the field or file) and 3 when a plan is infeasible. The
+subcommands live next to the library code they drive (``gompst.planner.commands``,
+``gompst.cell.commands``) and register themselves here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+EXIT_INFEASIBLE = 3
+
+
+class BadInput(Exception):
+    """Raised by a subcommand for invalid input; the message names the field or file."""
+
+
+class CommandResult:
+    """What a subcommand returns: the JSON payload and the exit code."""
+
+    def __init__(self, payload: dict[str, Any], exit_code: int = EXIT_OK) -> None:
+        self.payload = payload
+        self.exit_code = exit_code
+
+
+Handler = Callable[[argparse.Namespace], CommandResult]
+
+# Subcommand modules, imported lazily so `gompst --help` stays fast.
+SUBCOMMAND_MODULES = ("gompst.planner.commands", "gompst.cell.commands")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import importlib
+
+    parser = argparse.ArgumentParser(prog="gompst", description=__doc__.splitlines()[0])
+    parser.add_argument("--verbose", "-v", action="store_true", help="log progress to stderr")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for module_name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name != module_name:
+                raise
+            continue
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    handler: Handler = args.handler
+    try:
+        result = handler(args)
+    except BadInput as exc:
+        print(f"gompst {args.command}: error: {exc}", file=sys.stderr)
+        result = CommandResult({"error": str(exc)}, EXIT_BAD_INPUT)
+    print(json.dumps(result.payload, sort_keys=True))
+    return result.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

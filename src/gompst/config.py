@@ -1,0 +1,101 @@
+"""Configuration: compose ``conf/`` with Hydra and read the committed ``params.yaml``.
+
+Stages never use ``@hydra.main`` (DVC composes ``conf/`` itself on ``dvc exp run`` and overwrites
+``params.yaml``); they call :func:`load_params`. :func:`compose_params` reproduces DVC's
+composition so a test can check that ``params.yaml`` and ``conf/`` never drift.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing or has the wrong type or range; names the key."""
+
+
+def compose_params(
+    overrides: Sequence[str] = (), config_dir: Path | None = None
+) -> dict[str, Any]:
+    """Compose ``conf/config.yaml`` with Hydra overrides into a plain resolved dict."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    config_dir = (config_dir or REPO_ROOT / "conf").resolve()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir), version_base=None):
+        cfg = compose(config_name="config", overrides=list(overrides))
+    return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+
+
+def write_params(path: Path, overrides: Sequence[str] = ()) -> None:
+    """Write the composed configuration to ``path`` (as DVC does on ``dvc exp run``)."""
+    from gompst.io import atomic_write_text
+
+    atomic_write_text(path, OmegaConf.to_yaml(OmegaConf.create(compose_params(overrides))))
+
+
+def load_params(path: Path | str = "params.yaml") -> DictConfig:
+    """Load a composed ``params.yaml`` (read-only)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: parameter file not found (run `dvc exp run` or compose conf/)")
+    cfg = OmegaConf.load(path)
+    if not isinstance(cfg, DictConfig):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    OmegaConf.set_readonly(cfg, True)
+    return cfg
+
+
+def get(cfg: DictConfig, key: str, kind: type | tuple[type, ...] | None = None) -> Any:
+    """Value at dotted ``key``; raises :class:`ConfigError` naming the key if missing/mistyped."""
+    value = OmegaConf.select(cfg, key, throw_on_missing=False)
+    if value is None:
+        raise ConfigError(f"config key '{key}' is missing")
+    if isinstance(value, DictConfig | list) or OmegaConf.is_list(value):
+        value = OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+    if kind is not None:
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if float in kinds and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+            names = " or ".join(k.__name__ for k in kinds)
+            raise ConfigError(
+                f"config key '{key}' must be {names}, got {type(value).__name__} {value!r}"
+            )
+    return value
+
+
+def get_int(cfg: DictConfig, key: str, minimum: int | None = None) -> int:
+    value = get(cfg, key, int)
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"config key '{key}' must be >= {minimum}, got {value}")
+    return value
+
+
+def get_float(
+    cfg: DictConfig, key: str, minimum: float | None = None, maximum: float | None = None
+) -> float:
+    value = get(cfg, key, float)
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"config key '{key}' must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ConfigError(f"config key '{key}' must be <= {maximum}, got {value}")
+    return value
+
+
+def main() -> None:
+    """``python -m gompst.config [OVERRIDES...]``: rewrite params.yaml from conf/."""
+    import sys
+
+    write_params(REPO_ROOT / "params.yaml", sys.argv[1:])
+
+
+if __name__ == "__main__":
+    main()
