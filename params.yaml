@@ -85,7 +85,78 @@ object:
   - 2.2
   default_mass_kg: 1.5
 cell:
-  timestep_s: 0.0005
+  timestep_s: 0.001
+  gravity_m_s2: 9.81
+  p_atm_kpa: 101.325
+  control:
+    command_period_s: 0.008
+    command_delay_periods: 1
+    natural_frequency_rad_s: 40.0
+    damping_ratio: 1.0
+  pneumatics:
+    ejector_vacuum_kpa:
+      nominal: 40.0
+      range:
+      - 38.0
+      - 42.0
+    ejector_flow_nl_min: 9.0
+    manifold_volume_cm3: 12.0
+    cup_volume_cm3: 1.2
+    tube_conductance_nl_min_kpa: 1.0
+    discharge_coefficient: 0.6
+    air_density_kg_m3: 1.2
+    base_leak_mm2:
+      nominal: 0.09
+      range:
+      - 0.075
+      - 0.105
+    max_leak_mm2: 25.0
+  cup:
+    friction_mu:
+      nominal: 0.6
+      range:
+      - 0.5
+      - 0.7
+    axial_stiffness_n_m:
+      nominal: 10000.0
+      range:
+      - 8500.0
+      - 11500.0
+    axial_damping_n_s_m: 60.0
+    shear_stiffness_n_m:
+      nominal: 5000.0
+      range:
+      - 4250.0
+      - 5750.0
+    shear_damping_n_s_m: 30.0
+    seal_compression_mm: 0.3
+    peel_leak_mm2_per_mm: 12.0
+    peel_time_constant_s: 0.025
+    slip_limit_mm: 1.5
+    slip_leak_mm2_per_mm: 4.0
+  block:
+    placement_offset_mm: 3.0
+    yaw_offset_deg: 3.0
+  sensor:
+    rate_hz: 166.667
+    lag_s: 0.004
+    noise_kpa:
+      nominal: 0.05
+      range:
+      - 0.03
+      - 0.08
+    quantum_kpa: 0.01
+  outcome:
+    separation_mm: 5.0
+    settle_s: 0.25
+  lift:
+    height_m: 0.3
+    v_max_m_s: 1.5
+    hold_s: 0.6
+    start_xyz_m:
+    - 0.45
+    - 0.1
+    - 0.25
 collect:
   masses_kg:
   - 1.3
@@ -103,25 +174,55 @@ ingest:
   schema_version: 1
   joint_rate_hz: 125.0
   pressure_rate_hz: 167.0
+  raw_roots:
+  - data/raw
+  savgol_window: 9
+  savgol_polyorder: 3
+  diff_source: qd
+  joint_max_gap_s: 0.03
+  pressure_max_gap_s: 0.05
+  coverage_tol_s: 0.05
 label:
   t_step_s: 0.024
   h_values:
   - 1
   - 6
   train_fraction: 0.8
+  seed: 20230601
   epsilon: 0.05
   augment_failure: 30
   augment_success: 4
+  detector:
+    p_atm_kpa: 101.325
+    baseline_s: 0.1
+    median_samples: 3
+    min_vacuum_kpa: 5.0
+    lost_fraction: 0.5
+    confirm_s: 0.05
+    onset_fraction: 0.2
+    k_sigma: 8.0
 model:
-  hidden_sizes:
-  - - 64
-    - 64
-  - - 128
-    - 128
+  architectures:
+  - 64x64
+  - 128x128
   epochs: 30
+  patience: 5
   batch_size: 4096
   learning_rate: 0.001
   weight_decay: 0.0
+  validation_fraction: 0.15
+  threads: 1
+  analytic:
+    theta_max_deg: 120.0
+    n_theta: 121
+    a_grid_max_m_s2: 150.0
+    a_grid_step_m_s2: 0.05
+    azimuths_deg:
+    - 0.0
+    - 15.0
+    - 30.0
+    - 45.0
+    poly_order: 4
 planner:
   t_step_s: 0.024
   d_safe: 0.5
@@ -132,5 +233,87 @@ problem:
   - transport_0.8m
   - transport_0.9m
   - transport_1.0m
+  generate:
+    separations_m:
+    - 0.8
+    - 0.9
+    - 1.0
+    pick_x_m: 0.45
+    table:
+      center:
+      - 0.35
+      - 0.0
+      - -0.05
+      size:
+      - 1.5
+      - 2.0
+      - 0.1
+    obstacle:
+      center_xy:
+      - 0.6
+      - 0.0
+      size:
+      - 0.5
+      - 0.1
+      - 0.25
+    lift_clearance_m: 0.02
+    clearance_margin_m: 0.01
+    via_clearance_m: 0.05
 experiment_name: paper
+experiment:
+  problems:
+  - transport_0.8m
+  - transport_0.9m
+  - transport_1.0m
+  masses_kg:
+  - 1.3
+  - 1.5
+  - 1.6
+  - 1.7
+  baselines:
+  - jgomp
+  - gompfit-unimodal
+  - gompfit-multimodal
+  gompst_variants:
+  - h: 1
+    d_safe: 0.5
+  - h: 6
+    d_safe: 0.05
+  - h: 6
+    d_safe: 0.5
+  - h: 6
+    d_safe: 0.95
+  trials: 5
+  workers: 2
+  seed: 20230601
+  grid:
+    h: 6
+    d_safe:
+    - 0.05
+    - 0.15
+    - 0.25
+    - 0.35
+    - 0.45
+    - 0.55
+    - 0.65
+    - 0.75
+    - 0.85
+    - 0.95
+    masses_kg:
+    - 1.2
+    - 1.3
+    - 1.4
+    - 1.5
+    - 1.6
+    - 1.7
+    - 1.8
+    - 1.9
+    - 2.0
+    - 2.1
+    - 2.2
+    problems:
+    - transport_0.9m
+  example:
+    problem: transport_0.8m
+    mass_kg: 1.5
 seed: 20230601

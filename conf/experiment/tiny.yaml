@@ -1,3 +1,30 @@
 # @package _global_
 # A few-minute version of the whole chain, run end to end in CI.
 experiment_name: tiny
+
+# One problem, one mass, the headline GOMP-ST (planner.h, planner.d_safe) against the baselines,
+# a 2 x 2 suction grid and 2 trials per trajectory. Other groups add their tiny keys below.
+experiment:
+  problems: [transport_0.8m]
+  masses_kg: [1.5]
+  baselines: [jgomp, gompfit-unimodal, gompfit-multimodal]
+  gompst_variants: []
+  trials: 2
+  workers: 2
+  seed: ${seed}
+  grid:
+    h: 6
+    d_safe: [0.05, 0.95]
+    masses_kg: [1.3, 1.7]
+    problems: [transport_0.8m]
+  example:
+    problem: transport_0.8m
+    mass_kg: 1.5
+
+# Suction models (engineer D): one architecture per h, a short training, a coarser analytic grid.
+model:
+  architectures: ["64x64"]
+  epochs: 8
+  patience: 3
+  analytic:
+    a_grid_step_m_s2: 0.1

@@ -1,3 +1,19 @@
+# Raw-log ingestion (src/gompst/data/ingest.py; format in docs/raw-log-format.md).
 schema_version: 1
-joint_rate_hz: 125.0
-pressure_rate_hz: 167.0
+joint_rate_hz: 125.0           # UR CB3 RTDE rate (the joint time base)
+pressure_rate_hz: 167.0        # Adafruit MPRLS rate (kept raw for onset detection)
+# Folders holding one sub-folder per lift. Point this at a lab's own recordings to learn from
+# hardware instead of the virtual cell (e.g. `-S 'ingest.raw_roots=[/lab/gompst-logs]'`).
+raw_roots: ["${paths.raw}"]
+# Smoothed differentiation of the joint stream: Savitzky-Golay (scipy.signal.savgol_filter).
+# qdd = d/dt of actual_qd (diff_source: qd) or d2/dt2 of actual_q (diff_source: q), window in
+# joint samples (9 x 8 ms = 72 ms), local polynomial order. Error against the virtual cell's
+# ground truth: results/data/ingest_summary.json (filter_error) and docs/raw-log-format.md.
+savgol_window: 9
+savgol_polyorder: 3
+diff_source: qd
+# Validation tolerances [s]: largest gap between consecutive samples (dropped rows) and how far
+# the two streams' ends may differ (a stream that stops early is a truncated log).
+joint_max_gap_s: 0.030
+pressure_max_gap_s: 0.050
+coverage_tol_s: 0.050

@@ -39,7 +39,9 @@ class ConstraintValue:
     def __post_init__(self) -> None:
         m = self.value.shape[0]
         if self.value.shape != (m,) or self.upper.shape != (m,):
-            raise ValueError(f"value/upper must be (M,), got {self.value.shape}, {self.upper.shape}")
+            raise ValueError(
+                f"value/upper must be (M,), got {self.value.shape}, {self.upper.shape}"
+            )
         if self.index.ndim != 2 or self.index.shape[0] != m:
             raise ValueError(f"index must be (M, w), got {self.index.shape}")
         if self.jacobian.shape != (*self.index.shape, STATE_DIM):

@@ -1,0 +1,88 @@
+"""Benchmark: value + Jacobian of the suction constraints on a 100-waypoint trajectory.
+
+Prints one JSON object: median / p90 wall time (ms) of ``evaluate`` for the learned constraint
+(h = 1 and 6, hidden 64x64 and 128x128, float64 network), its parts (specific-force Jacobian,
+network value + batched input gradient), and the analytic unimodal / multimodal constraints.
+Goal (issue 5): learned h = 6 value + Jacobian ≤ 5 ms median. Run:
+
+    .venv/bin/python benchmarks/learned_constraint.py [--repeats 200] [--threads 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+import torch
+
+from gompst.config import REPO_ROOT, load_params
+from gompst.constraints.analytic import MultimodalConstraint, UnimodalConstraint
+from gompst.constraints.learned import LearnedSuctionConstraint
+from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
+from gompst.learn.mlp import SuctionMLP
+from gompst.learn.train import init_parameters
+from gompst.robot.model import load_robot
+from gompst.robot.specific_force import specific_force_jacobian
+
+
+def _time(fn, repeats: int) -> dict[str, float]:
+    for _ in range(5):
+        fn()
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - t0) * 1e3)
+    a = np.array(samples)
+    return {"median_ms": float(np.median(a)), "p90_ms": float(np.percentile(a, 90))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--waypoints", type=int, default=100)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    params = load_params(REPO_ROOT / "params.yaml")
+    robot = load_robot(params.robot, params.gripper)
+    rng = np.random.default_rng(0)
+    n = args.waypoints
+    t = np.linspace(0, 1, n)[:, None]
+    w = rng.uniform(2, 8, (1, 6))
+    q = robot.home_q + 0.3 * np.sin(w * t)
+    qd = 0.3 * w * np.cos(w * t)
+    qdd = -0.3 * w**2 * np.sin(w * t)
+    out: dict[str, object] = {
+        "waypoints": n,
+        "torch_threads": args.threads,
+        "torch": torch.__version__,
+        "machine": platform.processor() or platform.machine(),
+    }
+    out["specific_force_jacobian"] = _time(
+        lambda: specific_force_jacobian(robot, q, qd, qdd), args.repeats
+    )
+    s = specific_force_jacobian(robot, q, qd, qdd).s
+    for h in (1, 6):
+        for hidden in ((64, 64), (128, 128)):
+            net = SuctionMLP(h, hidden)
+            init_parameters(net, torch.Generator().manual_seed(0))
+            con = LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=0.5)
+            key = f"learned_h{h}_{'x'.join(map(str, hidden))}"
+            out[key] = _time(lambda con=con: con.evaluate(q, qd, qdd), args.repeats)
+            out[key + "_network_only"] = _time(
+                lambda con=con: con.value_and_input_gradient(s), args.repeats
+            )
+    sheet = SuctionDatasheet.from_config(params.gripper, params.object)
+    uni = UnimodalConstraint(robot, sheet.unimodal_a_fail(1.5))
+    multi = MultimodalConstraint.from_fit(robot, fit_multimodal(sheet, 1.5))
+    out["unimodal"] = _time(lambda: uni.evaluate(q, qd, qdd), args.repeats)
+    out["multimodal"] = _time(lambda: multi.evaluate(q, qd, qdd), args.repeats)
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,264 @@
+# The pipeline. Each stage is a thin entry point under stages/ over library code; it lists its own
+# code and only the param keys it reads. Paths come from params.yaml (`paths` group).
+stages:
+  # --- suction models: learned g_theta sweep (h x architecture), selection, analytic, compare ---
+  train:
+    matrix:
+      h: ${label.h_values}
+      arch: ${model.architectures}
+    cmd: python stages/train.py train --h ${item.h} --arch ${item.arch}
+    deps:
+      - stages/train.py
+      - src/gompst/learn/mlp.py
+      - src/gompst/learn/train.py
+      - src/gompst/learn/modelfile.py
+      - src/gompst/learn/metrics.py
+      - ${paths.processed}/h${item.h}/train.parquet
+      - ${paths.processed}/h${item.h}/test.parquet
+    params:
+      - seed
+      - label.t_step_s
+      - model.epochs
+      - model.patience
+      - model.batch_size
+      - model.learning_rate
+      - model.weight_decay
+      - model.validation_fraction
+      - model.threads
+      - paths.processed
+      - paths.models
+      - paths.results
+    outs:
+      - ${paths.models}/sweep/h${item.h}/${item.arch}
+    metrics:
+      - ${paths.results}/models/sweep/h${item.h}/${item.arch}/metrics.json:
+          cache: false
+    plots:
+      - ${paths.results}/models/sweep/h${item.h}/${item.arch}/training_curve.csv:
+          cache: false
+          x: epoch
+          y: val_loss
+      - ${paths.results}/models/sweep/h${item.h}/${item.arch}/reliability.csv:
+          cache: false
+          x: mean_predicted
+          y: observed_rate
+  select_model:
+    foreach: ${label.h_values}
+    do:
+      cmd: python stages/train.py select --h ${item}
+      deps:
+        - stages/train.py
+        - src/gompst/learn/modelfile.py
+        - ${paths.models}/sweep/h${item}
+      params:
+        - label.t_step_s
+        - model.architectures
+        - paths.models
+        - paths.results
+      outs:
+        - ${paths.models}/h${item}/model.pt
+        - ${paths.models}/h${item}/model.json
+      metrics:
+        - ${paths.results}/models/h${item}_selected.json:
+            cache: false
+  analytic:
+    cmd: python stages/analytic.py
+    deps:
+      - stages/analytic.py
+      - src/gompst/constraints/multimodal_model.py
+      - src/gompst/constraints/analytic.py
+      - src/gompst/robot/model.py
+    params:
+      - gripper
+      - object.footprint_m
+      - object.density_kg_m3
+      - object.all_masses_kg
+      - object.default_mass_kg
+      - model.analytic
+      - paths.analytic
+      - paths.results
+    outs:
+      - ${paths.analytic}/analytic.json
+      - ${paths.results}/models/analytic.json:
+          cache: false
+      - ${paths.results}/models/a_v_theta.png:
+          cache: false
+  compare_models:
+    cmd: python stages/compare_models.py
+    deps:
+      - stages/compare_models.py
+      - src/gompst/constraints/analytic.py
+      - src/gompst/constraints/multimodal_model.py
+      - src/gompst/learn
+      - ${paths.processed}/h1/test.parquet
+      - ${paths.processed}/h6/test.parquet
+      - ${paths.models}/h1/model.pt
+      - ${paths.models}/h6/model.pt
+      - ${paths.analytic}/analytic.json
+    params:
+      - label.h_values
+      - label.t_step_s
+      - gripper
+      - object
+      - model.analytic
+      - paths.processed
+      - paths.models
+      - paths.analytic
+      - paths.results
+    outs:
+      - ${paths.results}/models/comparison.csv:
+          cache: false
+      - ${paths.results}/models/comparison_by_mass.csv:
+          cache: false
+      - ${paths.results}/models/comparison.md:
+          cache: false
+      - ${paths.results}/models/comparison.png:
+          cache: false
+      - ${paths.results}/models/reliability.png:
+          cache: false
+    metrics:
+      - ${paths.results}/models/comparison.json:
+          cache: false
+  # --- experiment (Table 1 + suction grid in the virtual cell): plan -> evaluate -> report ------
+  plan:
+    cmd: python stages/plan.py --kind table
+    deps:
+      - stages/plan.py
+      - src/gompst/experiments/cases.py
+      - src/gompst/experiments/planning.py
+      - src/gompst/experiments/batch.py
+      - src/gompst/experiments/problems.py
+      - src/gompst/planner
+      - src/gompst/constraints
+      - src/gompst/robot
+      - src/gompst/learn
+      - ${paths.problems}
+      - ${paths.models}
+    params:
+      - experiment.problems
+      - experiment.masses_kg
+      - experiment.baselines
+      - experiment.gompst_variants
+      - experiment.workers
+      - planner
+      - robot
+      - gripper
+      - object
+      - paths.problems
+      - paths.models
+      - paths.analytic
+      - paths.plans
+    outs:
+      - ${paths.plans}/table
+      - ${paths.plans}/table.csv
+      - ${paths.plans}/table_summary.json
+  plan_grid:
+    cmd: python stages/plan.py --kind grid
+    deps:
+      - stages/plan.py
+      - src/gompst/experiments/cases.py
+      - src/gompst/experiments/planning.py
+      - src/gompst/experiments/batch.py
+      - src/gompst/experiments/problems.py
+      - src/gompst/planner
+      - src/gompst/constraints
+      - src/gompst/robot
+      - src/gompst/learn
+      - ${paths.problems}
+      - ${paths.models}
+    params:
+      # Not planner.h / planner.d_safe: the grid fixes its own (h, d_safe) values, so a headline
+      # ablation (`dvc exp run -S planner.d_safe=...`) does not re-plan the grid.
+      - experiment.grid
+      - experiment.workers
+      - planner.t_step_s
+      - planner.collision_margin_m
+      - robot
+      - gripper
+      - object
+      - paths.problems
+      - paths.models
+      - paths.plans
+    outs:
+      - ${paths.plans}/grid
+      - ${paths.plans}/grid.csv
+      - ${paths.plans}/grid_summary.json
+  evaluate:
+    cmd: python stages/evaluate.py
+    deps:
+      - stages/evaluate.py
+      - src/gompst/experiments/cases.py
+      - src/gompst/experiments/evaluate.py
+      - src/gompst/experiments/batch.py
+      - src/gompst/experiments/problems.py
+      - src/gompst/cell
+      - ${paths.problems}
+      - ${paths.plans}/table
+      - ${paths.plans}/table.csv
+    params:
+      - experiment.problems
+      - experiment.masses_kg
+      - experiment.baselines
+      - experiment.gompst_variants
+      - experiment.trials
+      - experiment.workers
+      - experiment.seed
+      - planner.h
+      - planner.d_safe
+      - cell
+      - robot
+      - gripper
+      - object
+      - paths.problems
+      - paths.plans
+      - paths.evaluation
+    outs:
+      - ${paths.evaluation}/trials.csv
+      - ${paths.evaluation}/summary.json
+  report:
+    cmd: python stages/report.py
+    deps:
+      - stages/report.py
+      - src/gompst/experiments/cases.py
+      - src/gompst/experiments/report.py
+      - src/gompst/experiments/figures.py
+      - ${paths.plans}/table
+      - ${paths.plans}/table.csv
+      - ${paths.plans}/grid.csv
+      - ${paths.evaluation}/trials.csv
+      - ${paths.models}
+    params:
+      - experiment_name
+      - experiment.problems
+      - experiment.masses_kg
+      - experiment.baselines
+      - experiment.gompst_variants
+      - experiment.example
+      - planner.h
+      - planner.d_safe
+      - planner.t_step_s
+      - object.train_masses_kg
+      - robot
+      - gripper
+      - paths.models
+      - paths.plans
+      - paths.evaluation
+      - paths.results
+    outs:
+      - ${paths.results}/table1.md:
+          cache: false
+      - ${paths.results}/table1.tex:
+          cache: false
+      - ${paths.results}/table1.csv:
+          cache: false
+      - ${paths.results}/suction_grid.csv:
+          cache: false
+      - ${paths.results}/suction_grid.png:
+          cache: false
+      - ${paths.results}/success_vs_time.png:
+          cache: false
+      - ${paths.results}/example_boundary.png:
+          cache: false
+    metrics:
+      - ${paths.results}/metrics.json:
+          cache: false

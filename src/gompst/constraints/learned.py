@@ -1,0 +1,145 @@
+"""GOMP-ST's learned suction constraint ``g_θ(s_{t−h+1}, …, s_t; m) ≤ d_safe`` (paper §4.2).
+
+One row per waypoint ``t = 0..N−1``. Row ``t`` reads the window of the ``h`` specific-force samples
+ending at ``t`` (oldest first); samples before the start are ``s_0`` (the paper's padding rule:
+``x_{−k} := x_0``), so ``index[t, j] = max(t − h + 1 + j, 0)`` and the padded slots each carry
+their own partial derivative (summed by :meth:`ConstraintValue.dense_jacobian`).
+
+The Jacobian is the chain rule of the network's input gradient, computed for all windows in one
+batched reverse pass (rows are independent: ``∂(Σ_t g_t)/∂X_t = ∂g_t/∂X_t``), and the analytic
+specific-force Jacobian ``∂s_t/∂x_t`` (3, 18) of :mod:`gompst.robot.specific_force`. The network
+is evaluated in float64 so the linearisation agrees with finite differences.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from gompst.constraints.base import STATE_DIM, ConstraintValue
+from gompst.constraints.suction import (
+    SpecificForceJacobianFn,
+    check_trajectory,
+    default_value_fn,
+    trajectory_specific_force,
+)
+from gompst.learn.mlp import SuctionMLP
+from gompst.learn.modelfile import LoadedModel, ModelFileError, load_model
+from gompst.robot.model import RobotModel
+
+
+def window_index(n_waypoints: int, h: int) -> np.ndarray:
+    """(N, h) waypoint index of each window slot, oldest first, start-padded with 0."""
+    t = np.arange(n_waypoints)[:, None]
+    j = np.arange(h)[None, :]
+    return np.maximum(t - h + 1 + j, 0)
+
+
+def network_inputs(s: np.ndarray, mass_kg: float, h: int) -> np.ndarray:
+    """(N, 3h+1) network inputs of every waypoint window of the (N, 3) specific forces ``s``."""
+    idx = window_index(s.shape[0], h)
+    windows = s[idx].reshape(s.shape[0], 3 * h)
+    return np.concatenate([windows, np.full((s.shape[0], 1), float(mass_kg))], axis=1)
+
+
+class LearnedSuctionConstraint:
+    """``g_θ(window; m) ≤ d_safe`` at every waypoint, with its window Jacobian.
+
+    ``model``: a :class:`LoadedModel`, a path to a model's ``.pt`` file, or a bare
+    :class:`SuctionMLP` (then ``t_step_s`` cannot be checked). ``mass_kg``: held mass (kg).
+    ``d_safe`` in [0, 1). ``t_step_s``: the trajectory's waypoint spacing; if given it must equal
+    the model's (``ModelFileError`` otherwise), since the window spans ``h × t_step``.
+    ``jacobian_fn`` replaces :func:`gompst.robot.specific_force.specific_force_jacobian`.
+    """
+
+    name = "learned_suction"
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        model: LoadedModel | SuctionMLP | str | Path,
+        mass_kg: float,
+        d_safe: float,
+        *,
+        t_step_s: float | None = None,
+        jacobian_fn: SpecificForceJacobianFn | None = None,
+    ) -> None:
+        if isinstance(model, str | Path):
+            model = load_model(model, expected_t_step_s=t_step_s)
+        if isinstance(model, LoadedModel):
+            if t_step_s is not None and abs(model.card.t_step_s - float(t_step_s)) > 1e-9:
+                raise ModelFileError(
+                    model.path,
+                    f"model was trained with t_step_s={model.card.t_step_s}, "
+                    f"the trajectory uses {t_step_s}",
+                )
+            module = model.module
+        elif isinstance(model, SuctionMLP):
+            module = model
+        else:
+            raise TypeError(f"model must be a LoadedModel, SuctionMLP or path, got {type(model)}")
+        if not (np.isfinite(mass_kg) and mass_kg > 0):
+            raise ValueError(f"mass_kg must be > 0, got {mass_kg}")
+        if not (0.0 <= d_safe < 1.0):
+            raise ValueError(f"d_safe must be in [0, 1), got {d_safe}")
+        self.robot = robot
+        self.h = module.h
+        self.mass_kg = float(mass_kg)
+        self.d_safe = float(d_safe)
+        self._net = copy.deepcopy(module).double().eval()
+        for p in self._net.parameters():
+            p.requires_grad_(False)
+        self._jacobian_fn = jacobian_fn
+
+    def probabilities(self, s: np.ndarray) -> np.ndarray:
+        """(N,) g_θ of every waypoint window of the (N, 3) specific forces ``s`` (m/s²)."""
+        x = torch.from_numpy(network_inputs(np.asarray(s, dtype=float), self.mass_kg, self.h))
+        with torch.no_grad():
+            return self._net(x).numpy()
+
+    def value_and_input_gradient(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """g_θ (N,) and ∂g_θ/∂s per window slot (N, h, 3), one batched reverse pass."""
+        x = torch.from_numpy(network_inputs(np.asarray(s, dtype=float), self.mass_kg, self.h))
+        x.requires_grad_(True)
+        with torch.enable_grad():
+            g = self._net(x)
+            (grad,) = torch.autograd.grad(g.sum(), x)
+        n = s.shape[0]
+        return g.detach().numpy(), grad[:, : 3 * self.h].numpy().reshape(n, self.h, 3)
+
+    def _labels(self, n: int) -> tuple[str, ...]:
+        return tuple(f"suction g_theta waypoint {t}" for t in range(n))
+
+    def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
+        """Rows (N,) g_θ ≤ d_safe; index (N, h); jacobian (N, h, 18)."""
+        sf = trajectory_specific_force(self.robot, q, qd, qdd, self._jacobian_fn)
+        n = sf.s.shape[0]
+        g, dg_ds = self.value_and_input_gradient(sf.s)
+        idx = window_index(n, self.h)
+        jac = np.einsum("nhk,nhkd->nhd", dg_ds, sf.ds_dx[idx])
+        return ConstraintValue(
+            value=g,
+            upper=np.full(n, self.d_safe),
+            index=idx,
+            jacobian=jac,
+            labels=self._labels(n),
+        )
+
+    def values(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
+        """Like :meth:`evaluate` with a zero Jacobian (no derivative computations)."""
+        q, qd, qdd = check_trajectory(q, qd, qdd)
+        if self._jacobian_fn is not None:
+            s = np.asarray(self._jacobian_fn(self.robot, q, qd, qdd).s).reshape(-1, 3)
+        else:
+            s = default_value_fn()(self.robot, q, qd, qdd)
+        n = s.shape[0]
+        return ConstraintValue(
+            value=self.probabilities(s),
+            upper=np.full(n, self.d_safe),
+            index=window_index(n, self.h),
+            jacobian=np.zeros((n, self.h, STATE_DIM)),
+            labels=self._labels(n),
+        )

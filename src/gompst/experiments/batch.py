@@ -1,0 +1,85 @@
+"""Fan-out of independent cases over worker processes, with progress and per-case isolation.
+
+Cases are split into chunks; each chunk runs in a fresh ``spawn`` process (no fork of a process
+holding MuJoCo / torch / CVXPY state) that builds its own context (robot model, compiled QPs) once
+per chunk and handles its cases one by one. A case that raises becomes a row carrying the error
+(``status = "error"`` and the reason) instead of stopping the batch.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any, TypeVar
+
+from tqdm import tqdm
+
+logger = logging.getLogger(__name__)
+
+T = TypeVar("T")
+Row = dict[str, Any]
+
+
+def chunked(items: Sequence[T], n_chunks: int) -> list[list[T]]:
+    """Split ``items`` round-robin into at most ``n_chunks`` non-empty lists (order kept per chunk).
+
+    Round-robin spreads expensive neighbouring cases (e.g. the same problem at several masses)
+    over the workers.
+    """
+    if n_chunks < 1:
+        raise ValueError(f"n_chunks must be >= 1, got {n_chunks}")
+    chunks: list[list[T]] = [[] for _ in range(min(n_chunks, len(items)))]
+    for i, item in enumerate(items):
+        chunks[i % len(chunks)].append(item)
+    return chunks
+
+
+def limit_threads(threads: int = 1) -> None:
+    """Limit torch's intra-op threads in a worker process (called by the workers of a parallel
+    batch, so that N workers use N cores instead of N × cores)."""
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def run_chunks(
+    worker: Callable[[Any, list[T]], list[Row]],
+    context: Any,
+    items: Sequence[T],
+    workers: int,
+    chunks_per_worker: int = 4,
+    desc: str = "cases",
+) -> list[Row]:
+    """Run ``worker(context, chunk)`` over chunks of ``items``; rows in completion order.
+
+    ``worker`` must be a module-level function and ``context`` picklable (spawn). With
+    ``workers == 1`` everything runs in this process (no pickling), which tests use; otherwise
+    each worker process limits torch to one thread (:func:`limit_threads`) before its chunk.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if not items:
+        return []
+    if workers == 1:
+        return worker(context, list(items))
+    chunks = chunked(items, workers * chunks_per_worker)
+    rows = []
+    ctx = multiprocessing.get_context("spawn")
+    with (
+        ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool,
+        tqdm(total=len(items), desc=desc, unit="case", leave=False) as bar,
+    ):
+        futures = {pool.submit(_in_worker, worker, context, chunk): len(chunk) for chunk in chunks}
+        for future in as_completed(futures):
+            rows.extend(future.result())
+            bar.update(futures[future])
+    return rows
+
+
+def _in_worker(
+    worker: Callable[[Any, list[T]], list[Row]], context: Any, chunk: list[T]
+) -> list[Row]:
+    limit_threads(1)
+    return worker(context, chunk)

@@ -1,0 +1,183 @@
+"""The evaluate stage's work: execute every planned trajectory in the virtual cell.
+
+Each :class:`~gompst.experiments.cases.EvalCase` (a trajectory and a block mass) is executed
+``experiment.trials`` times by ``gompst.cell.executor.execute`` with per-trial randomisation drawn
+from the case's own seed (:meth:`EvalCase.seed`), so results do not depend on the order of the
+cases or on the number of workers. One row per trial goes to the trials table
+(:data:`TRIAL_COLUMNS`); a case whose plan is missing (infeasible or failed) has no trials, and a
+case whose execution raises is one row with ``outcome = "error"`` and the reason.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from gompst.experiments.batch import Row, run_chunks
+from gompst.experiments.cases import EvalCase, problem_path, variant_record
+
+logger = logging.getLogger(__name__)
+
+TRIAL_COLUMNS = (
+    "plan_id",
+    "method",
+    "h",
+    "d_safe",
+    "mass_kg",
+    "problem",
+    "trial",
+    "seed",
+    "outcome",
+    "success",
+    "t_fail_s",
+    "collided_with",
+    "motion_time_s",
+    "reason",
+)
+SUCCESS_OUTCOME = "held"
+
+
+@dataclass(frozen=True)
+class EvalTask:
+    """One evaluation case with the trajectory file it executes."""
+
+    case: EvalCase
+    trajectory: str
+
+
+@dataclass(frozen=True)
+class EvalContext:
+    """What an evaluation worker needs (picklable)."""
+
+    params: dict[str, Any]
+    trials: int
+    base_seed: int
+
+
+def _outcome_name(outcome: Any) -> str:
+    value = getattr(outcome, "value", outcome)
+    return str(value).lower()
+
+
+def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalContext) -> list[Row]:
+    """Execute one trajectory ``context.trials`` times; one row per trial."""
+    from gompst.cell.executor import execute
+    from gompst.experiments.problems import load_problem
+    from gompst.planner.trajectory import Trajectory
+
+    case = task.case
+    seed = case.seed(context.base_seed)
+    base: Row = {
+        "plan_id": case.plan_id,
+        **variant_record(case.variant),
+        "mass_kg": case.mass_kg,
+        "problem": case.problem,
+        "seed": seed,
+    }
+    try:
+        traj = Trajectory.load(task.trajectory)
+        problem = load_problem(problem_path(cfg, case.problem))
+        results = execute(
+            traj,
+            robot=robot,
+            problem=problem,
+            params=cfg,
+            mass_kg=case.mass_kg,
+            trials=context.trials,
+            seed=seed,
+        )
+    except Exception as exc:  # one bad case must not stop the batch: record it
+        logger.warning("evaluation of %s at %.3f kg failed: %s", case.plan_id, case.mass_kg, exc)
+        return [{**base, "trial": -1, "outcome": "error", "success": False, "reason": repr(exc)}]
+    rows = []
+    for i, trial in enumerate(results):
+        outcome = _outcome_name(trial.outcome)
+        collided = getattr(trial, "collided_with", None)
+        rows.append(
+            {
+                **base,
+                "trial": i,
+                "outcome": outcome,
+                "success": outcome == SUCCESS_OUTCOME,
+                "t_fail_s": getattr(trial, "t_fail_s", None),
+                "collided_with": ",".join(collided)
+                if isinstance(collided, list | tuple)
+                else collided,
+                "motion_time_s": traj.motion_time_s,
+                "reason": "",
+            }
+        )
+    if len(rows) != context.trials:
+        raise RuntimeError(
+            f"executor returned {len(rows)} trials for {case.plan_id}, expected {context.trials}"
+        )
+    return rows
+
+
+def evaluate_worker(context: EvalContext, tasks: list[EvalTask]) -> list[Row]:
+    """Worker entry point: load the robot once, execute every task of the chunk."""
+    from gompst.robot.model import load_robot
+
+    cfg = OmegaConf.create(context.params)
+    robot = load_robot(cfg.robot, cfg.gripper)
+    rows: list[Row] = []
+    for task in tasks:
+        rows.extend(evaluate_case(task, cfg, robot, context))
+    return rows
+
+
+def evaluation_tasks(
+    evaluations: tuple[EvalCase, ...] | list[EvalCase], plans: pd.DataFrame
+) -> list[EvalTask]:
+    """The evaluation cases whose plan is feasible, with their trajectory files.
+
+    ``plans`` is the plans table (``plan_id``, ``feasible``, ``trajectory``). A plan id missing
+    from it is an error: the plans table and the cases come from different configurations.
+    """
+    by_id = plans.set_index("plan_id")
+    tasks = []
+    for case in evaluations:
+        if case.plan_id not in by_id.index:
+            raise KeyError(
+                f"plan {case.plan_id!r} is not in the plans table: it was written by another "
+                "configuration (re-run the plan stage)"
+            )
+        row = by_id.loc[case.plan_id]
+        if bool(row["feasible"]):
+            tasks.append(EvalTask(case, str(row["trajectory"])))
+    return tasks
+
+
+def evaluate_all(
+    tasks: list[EvalTask], cfg: DictConfig, trials: int, base_seed: int, workers: int
+) -> pd.DataFrame:
+    """Execute all ``tasks``; the trials table sorted by case and trial."""
+    context = EvalContext(
+        params=OmegaConf.to_container(cfg, resolve=True),  # type: ignore[arg-type]
+        trials=trials,
+        base_seed=base_seed,
+    )
+    rows = run_chunks(evaluate_worker, context, tasks, workers, desc="evaluate")
+    return trials_table(rows)
+
+
+def trials_table(rows: list[Row]) -> pd.DataFrame:
+    """Rows → the trials table with :data:`TRIAL_COLUMNS`, sorted by plan, mass and trial."""
+    df = pd.DataFrame(rows).reindex(columns=list(TRIAL_COLUMNS))
+    df = df.sort_values(["plan_id", "mass_kg", "trial"]).reset_index(drop=True)
+    df["success"] = df["success"].fillna(False).astype(bool)
+    df["h"] = df["h"].astype("Int64")
+    df["reason"] = df["reason"].astype(object).fillna("")
+    return df
+
+
+def write_table(df: pd.DataFrame, path: Path | str) -> None:
+    """Write a table atomically as CSV."""
+    from gompst.io import atomic_write_text
+
+    atomic_write_text(path, df.to_csv(index=False))

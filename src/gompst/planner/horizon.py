@@ -1,0 +1,162 @@
+"""Time optimisation: the smallest feasible horizon ``H`` (motion time ``H · t_step``).
+
+Search strategy (counted in QP solves, reported by the planner):
+
+1. **Ruckig estimate.** ``T_r`` = duration of Ruckig's time-optimal, time-synchronised joint motion
+   from start to goal at rest under the same velocity / acceleration / jerk limits (a few µs).
+   The discrete J-GOMP problem (piecewise-constant acceleration, jerk bounded between steps) has
+   its optimum within about one step of ``T_r`` (measured: ``0 ≤ H·t_step − T_r < t_step``):
+   ``H_0 = ⌈T_r / t_step⌉``.
+2. **Bracket.** Solve the SQP at ``H_0``. If feasible, step *down* by one until a horizon fails
+   (for J-GOMP this takes one or two tries, and a too-short horizon is rejected by the first QP,
+   see ``sqp``). If infeasible, grow until feasible: by one step while the first (projection)
+   QP proves the linear constraints alone infeasible (one QP solve each), else geometrically
+   (``H ← ⌈H · growth⌉``); the last failure and the first success bracket the answer.
+3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
+   trajectory of the nearest feasible horizon found so far (or of the last iterate).
+
+Feasibility in ``H`` is assumed monotone (a motion that fits in ``H`` steps fits in ``H + 1``:
+waiting at the goal is allowed); the search returns the smallest horizon it *found* feasible.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "HorizonSearchResult",
+    "interpolate_warm_start",
+    "ruckig_time_optimal",
+    "search_horizon",
+]
+
+
+def ruckig_time_optimal(
+    start_q: np.ndarray,
+    goal_q: np.ndarray,
+    qd_max: np.ndarray,
+    qdd_max: np.ndarray,
+    qddd_max: np.ndarray,
+) -> float:
+    """Duration (s) of Ruckig's time-optimal synchronised motion, rest to rest. Shapes (6,)."""
+    import ruckig
+
+    dofs = len(start_q)
+    inp = ruckig.InputParameter(dofs)
+    inp.current_position = [float(v) for v in start_q]
+    inp.current_velocity = [0.0] * dofs
+    inp.current_acceleration = [0.0] * dofs
+    inp.target_position = [float(v) for v in goal_q]
+    inp.target_velocity = [0.0] * dofs
+    inp.target_acceleration = [0.0] * dofs
+    inp.max_velocity = [float(v) for v in qd_max]
+    inp.max_acceleration = [float(v) for v in qdd_max]
+    inp.max_jerk = [float(v) for v in qddd_max]
+    traj = ruckig.Trajectory(dofs)
+    result = ruckig.Ruckig(dofs).calculate(inp, traj)
+    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise ValueError(f"Ruckig could not compute a time-optimal motion: {result}")
+    return float(traj.duration)
+
+
+def interpolate_warm_start(x: np.ndarray, horizon_old: int, horizon_new: int, n: int) -> np.ndarray:
+    """Time-rescale a trajectory from ``horizon_old`` to ``horizon_new`` steps (same ``dt``).
+
+    ``x`` (N_old, 18) with waypoints ``0..horizon_old`` meaningful (later ones at the goal).
+    Positions are resampled at ``τ = t · H_old / H_new`` (linear interpolation), velocities
+    scaled by ``k = H_old / H_new``, accelerations by ``k²``. Returns (n, 18), padded with the
+    final state. The result need not satisfy the discrete dynamics: the SQP's first QP projects.
+    """
+    k = horizon_old / horizon_new
+    tau = np.arange(horizon_new + 1) * k
+    src_t = np.arange(horizon_old + 1)
+    out = np.empty((n, 18))
+    for c in range(18):
+        out[: horizon_new + 1, c] = np.interp(tau, src_t, x[: horizon_old + 1, c])
+    out[: horizon_new + 1, 6:12] *= k
+    out[: horizon_new + 1, 12:18] *= k * k
+    out[horizon_new + 1 :] = out[horizon_new]
+    out[horizon_new:, 6:] = 0.0
+    return out
+
+
+@dataclass
+class HorizonSearchResult:
+    """Smallest feasible horizon found (``None`` if none up to ``h_max``); per-horizon outcomes."""
+
+    horizon: int | None
+    solution: object | None
+    tried: dict[int, str] = field(default_factory=dict)
+    ruckig_time_s: float = 0.0
+    h_max: int = 0
+
+
+def search_horizon(
+    solve_at: Callable[[int, np.ndarray | None, int | None], object],
+    h_initial: int,
+    h_max: int,
+    growth: float = 1.2,
+) -> HorizonSearchResult:
+    """Bracket-and-bisect for the smallest feasible horizon.
+
+    ``solve_at(H, warm_x, warm_H)`` returns an object with ``.feasible`` and ``.x`` (the SQP
+    result); ``warm_x``/``warm_H`` is the trajectory to interpolate from (None: straight line).
+    ``h_initial ≥ 1``; horizons above ``h_max`` are never tried.
+    """
+    tried: dict[int, str] = {}
+    results: dict[int, object] = {}
+    best_h: int | None = None
+    warm: tuple[np.ndarray, int] | None = None
+
+    def attempt(h: int) -> bool:
+        nonlocal best_h, warm
+        if best_h is not None:
+            src = (results[best_h].x, best_h)
+        else:
+            src = warm if warm is not None else (None, None)
+        res = solve_at(h, src[0], src[1])
+        results[h] = res
+        tried[h] = res.status
+        if res.x is not None and res.status != "linear_infeasible":
+            warm = (res.x, h)
+        if res.feasible and (best_h is None or h < best_h):
+            best_h = h
+        return res.feasible
+
+    h = max(1, min(h_initial, h_max))
+    lo_bad: int | None = None
+    if attempt(h):
+        hi_good = h
+        while hi_good > 1:
+            cand = hi_good - 1
+            if attempt(cand):
+                hi_good = cand
+            else:
+                lo_bad = cand
+                break
+        if lo_bad is None:
+            lo_bad = 0
+    else:
+        lo_bad = h
+        while True:
+            if h >= h_max:
+                return HorizonSearchResult(None, None, tried, h_max=h_max)
+            if tried[h] == "linear_infeasible":
+                h += 1  # too short for the limits alone: the answer is close, and cheap to test
+            else:
+                h = min(h_max, max(h + 1, math.ceil(h * growth)))
+            if attempt(h):
+                hi_good = h
+                break
+            lo_bad = h
+    while hi_good - lo_bad > 1:
+        mid = (hi_good + lo_bad) // 2
+        if attempt(mid):
+            hi_good = mid
+        else:
+            lo_bad = mid
+    return HorizonSearchResult(hi_good, results[hi_good], tried, h_max=h_max)

@@ -1,0 +1,486 @@
+"""The planner's Python API: ``plan(PlanRequest, robot, params) -> PlanResult``.
+
+Pipeline of one request:
+
+1. Validate the inputs (``t_step`` a positive multiple of the controller period, start inside
+   the joint limits, goal reachable — a tool-pose goal is solved by IK with the rotation about
+   the suction axis left free, seeded at the start); bad input raises :class:`PlanInputError`.
+2. Build the non-linear constraints: collision (links, gripper and held block against the
+   problem's obstacles, margin ``planner.collision_margin_m``) and the preset's suction
+   constraint (:mod:`gompst.planner.presets`). A start or goal in collision, or a suction
+   constraint already violated at rest, makes the plan infeasible at once (status and reason).
+3. Time optimisation (:mod:`gompst.planner.horizon`) over SQP solves (:mod:`gompst.planner.sqp`)
+   of one compiled QP (:mod:`gompst.planner.qp`), reused from the :class:`~gompst.planner.qp.
+   QPCache` when a problem of the same structure was planned before.
+4. The independent check (:mod:`gompst.planner.feasibility`) decides the status.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gompst.constraints.base import TrajectoryConstraint
+from gompst.planner.feasibility import FeasibilityReport, check_feasibility
+from gompst.planner.horizon import interpolate_warm_start, ruckig_time_optimal, search_horizon
+from gompst.planner.presets import PRESETS, PresetError, suction_constraint
+from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure
+from gompst.planner.sqp import (
+    SQPResult,
+    SQPSettings,
+    constraint_columns,
+    default_trust_scale,
+    run_sqp,
+)
+from gompst.planner.trajectory import Trajectory
+from gompst.robot.model import BlockSpec, RobotModel
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "PlanInputError",
+    "PlanRequest",
+    "PlanResult",
+    "PlanStatus",
+    "PlannerSettings",
+    "plan",
+]
+
+
+class PlanInputError(ValueError):
+    """The request cannot be planned as given (names the field): exit code 2 of ``gompst plan``."""
+
+
+class PlanStatus(enum.Enum):
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """One planning query.
+
+    ``problem``: a :class:`gompst.experiments.problems.Problem` (start, goal, obstacles);
+    ``planner``: one of :data:`~gompst.planner.presets.PRESETS`; ``mass_kg``: held mass (kg; for
+    ``jgomp`` only used for the block's collision geometry, default ``object.default_mass_kg``);
+    ``model_path``: the preset's model file; ``d_safe``: GOMP-ST threshold in [0, 1);
+    ``t_step_s``: waypoint spacing (s, default ``planner.t_step_s``).
+    """
+
+    problem: Any
+    planner: str = "jgomp"
+    mass_kg: float | None = None
+    model_path: Path | str | None = None
+    d_safe: float | None = None
+    t_step_s: float | None = None
+
+
+@dataclass
+class PlanResult:
+    """Typed outcome. ``trajectory`` is None when infeasible; times in s; ``worst_violation`` in
+    the units of the worst check (see ``report``)."""
+
+    status: PlanStatus
+    trajectory: Trajectory | None
+    motion_time_s: float | None
+    compute_time_s: float
+    iterations: int
+    qp_solves: int
+    worst_violation: float
+    reason: str = ""
+    horizon: int | None = None
+    report: FeasibilityReport | None = None
+    tried_horizons: dict[int, str] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        return self.status is PlanStatus.FEASIBLE
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Planner knobs from the ``planner`` config group (``conf/planner/default.yaml``)."""
+
+    t_step_s: float = 0.024
+    collision_margin_m: float = 0.01
+    pairs_per_waypoint: int = 3
+    max_motion_time_s: float = 6.0
+    horizon_growth: float = 1.2
+    capacity_block: int = 16
+    solver: str = "CLARABEL"
+    sqp: SQPSettings = field(default_factory=SQPSettings)
+
+    @classmethod
+    def from_config(cls, cfg: Any) -> PlannerSettings:
+        """From a composed params object (reads ``planner.*``; missing optional keys default)."""
+        from omegaconf import OmegaConf
+
+        from gompst.config import ConfigError
+
+        node = OmegaConf.select(cfg, "planner") if OmegaConf.is_config(cfg) else None
+        planner = OmegaConf.to_container(node, resolve=True) if node is not None else {}
+        values: dict[str, Any] = {}
+        for key, kind in (
+            ("t_step_s", float),
+            ("collision_margin_m", float),
+            ("pairs_per_waypoint", int),
+            ("max_motion_time_s", float),
+            ("horizon_growth", float),
+            ("capacity_block", int),
+            ("solver", str),
+        ):
+            if key in planner:
+                v = planner[key]
+                if kind is float and isinstance(v, int) and not isinstance(v, bool):
+                    v = float(v)
+                if not isinstance(v, kind) or isinstance(v, bool):
+                    raise ConfigError(f"config key 'planner.{key}' must be {kind.__name__}")
+                values[key] = v
+        sqp_cfg = planner.get("sqp", {}) or {}
+        sqp_fields = SQPSettings.__dataclass_fields__
+        for key in sqp_cfg:
+            if key not in sqp_fields:
+                raise ConfigError(f"config key 'planner.sqp.{key}' is not an SQP setting")
+        sqp = SQPSettings(**{k: type(getattr(SQPSettings(), k))(v) for k, v in sqp_cfg.items()})
+        settings = cls(**values, sqp=sqp)
+        if settings.solver not in ("CLARABEL", "OSQP"):
+            raise ConfigError(
+                f"config key 'planner.solver' must be CLARABEL or OSQP, got {settings.solver}"
+            )
+        if settings.horizon_growth <= 1.0:
+            raise ConfigError("config key 'planner.horizon_growth' must be > 1")
+        return settings
+
+
+# ---------------------------------------------------------------------- problem access
+def _problem_attr(problem: Any, *names: str) -> Any:
+    for name in names:
+        if isinstance(problem, dict) and name in problem:
+            return problem[name]
+        if hasattr(problem, name):
+            return getattr(problem, name)
+    return None
+
+
+def _vector6(value: Any, field_name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PlanInputError(f"problem field '{field_name}': not numeric ({exc})") from None
+    if arr.shape != (6,) or not np.all(np.isfinite(arr)):
+        raise PlanInputError(
+            f"problem field '{field_name}' must be 6 finite numbers, got {value!r}"
+        )
+    return arr
+
+
+def resolve_goal(problem: Any, robot: RobotModel, start_q: np.ndarray) -> np.ndarray:
+    """The goal configuration (6,) rad. Accepts a :class:`gompst.experiments.problems.Problem`
+    (``goal`` a ``JointGoal`` or a ``PoseGoal``) or a mapping with ``goal_q`` / ``goal_pose``
+    (pinocchio ``SE3``). A pose goal is solved by IK with the rotation about the suction axis
+    free (unless the goal says otherwise), seeded at its ``q_seed`` or else ``start_q``.
+    Raises :class:`PlanInputError` when the goal is malformed, outside the joint limits or out of
+    reach."""
+    goal = _problem_attr(problem, "goal")
+    goal_q = getattr(goal, "q", None) if goal is not None else _problem_attr(problem, "goal_q")
+    if goal_q is not None:
+        goal_q = _vector6(goal_q, "goal.q")
+        if not robot.within_position_limits(goal_q):
+            raise PlanInputError(f"problem field 'goal.q' {goal_q} violates the joint limits")
+        return goal_q
+    if goal is not None and hasattr(goal, "pose"):
+        pose, seed, free = goal.pose, goal.q_seed, bool(goal.free_axis_rotation)
+    else:
+        pose, seed, free = _problem_attr(problem, "goal_pose"), None, True
+    if pose is None:
+        raise PlanInputError("problem has no goal (neither a joint goal nor a tool pose)")
+    import pinocchio as pin
+
+    from gompst.robot.ik import solve_ik
+
+    if not isinstance(pose, pin.SE3):
+        raise PlanInputError(
+            f"problem field 'goal': pose must be a pinocchio.SE3, got {type(pose)}"
+        )
+    seed = start_q if seed is None else _vector6(seed, "goal.q_seed")
+    res = solve_ik(robot, pose, seed, free_axis_rotation=free, rng=np.random.default_rng(0))
+    if not res.ok:
+        p = np.round(pose.translation, 4).tolist()
+        raise PlanInputError(
+            f"problem field 'goal': tool pose at {p} m is out of reach ({res.status.value}: "
+            f"position error {res.position_error_m:.3g} m, rotation error "
+            f"{res.rotation_error_rad:.3g} rad)"
+        )
+    return res.q
+
+
+def _line_guess(start_q: np.ndarray, goal_q: np.ndarray, horizon: int, n: int, dt: float):
+    """(n, 18) minimum-jerk (quintic) joint-space straight line over ``horizon`` steps."""
+    t = np.clip(np.arange(n) / horizon, 0.0, 1.0)
+    T = horizon * dt
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    sd = (30 * t**2 - 60 * t**3 + 30 * t**4) / T
+    sdd = (60 * t - 180 * t**2 + 120 * t**3) / T**2
+    d = goal_q - start_q
+    x = np.zeros((n, 18))
+    x[:, 0:6] = start_q + s[:, None] * d
+    x[:, 6:12] = sd[:, None] * d
+    x[:, 12:18] = sdd[:, None] * d
+    return x
+
+
+def _capacity(horizon: int, block: int) -> int:
+    return block * math.ceil((horizon + 2) / block)
+
+
+def _infeasible(reason: str, t0: float, **kw: Any) -> PlanResult:
+    return PlanResult(
+        status=PlanStatus.INFEASIBLE,
+        trajectory=None,
+        motion_time_s=None,
+        compute_time_s=time.perf_counter() - t0,
+        iterations=kw.pop("iterations", 0),
+        qp_solves=kw.pop("qp_solves", 0),
+        worst_violation=kw.pop("worst_violation", float("inf")),
+        reason=reason,
+        **kw,
+    )
+
+
+def _block_spec(request: PlanRequest, params: Any) -> BlockSpec | None:
+    """The held block: the problem's footprint/density (or the ``object`` config group) at the
+    request's mass (``object.default_mass_kg`` when the request has none)."""
+    from omegaconf import OmegaConf
+
+    obj = OmegaConf.select(params, "object") if OmegaConf.is_config(params) else None
+    mass = request.mass_kg
+    if mass is None and obj is not None:
+        mass = obj.get("default_mass_kg")
+    if mass is None:
+        return None
+    if hasattr(request.problem, "block"):
+        return request.problem.block(float(mass))
+    if obj is None:
+        return None
+    return BlockSpec.steel(float(mass), tuple(obj["footprint_m"]), float(obj["density_kg_m3"]))
+
+
+def build_collision(problem: Any, robot: RobotModel, block: BlockSpec | None, settings):
+    """The collision constraint of the problem's obstacles (None when there are none)."""
+    obstacles = _problem_attr(problem, "obstacles") or []
+    if not obstacles:
+        return None
+    from gompst.constraints.collision import CollisionConstraint
+    from gompst.robot.collision import CollisionModel
+
+    model = CollisionModel.build(robot, block, list(obstacles))
+    return CollisionConstraint(model, settings.collision_margin_m, settings.pairs_per_waypoint)
+
+
+def plan(
+    request: PlanRequest,
+    robot: RobotModel,
+    params: Any = None,
+    *,
+    cache: QPCache | None = None,
+    settings: PlannerSettings | None = None,
+    extra_constraints: Sequence[TrajectoryConstraint] = (),
+) -> PlanResult:
+    """Time-optimal plan for ``request`` (see the module docstring).
+
+    ``params``: composed config (``planner``, ``object``, ``gripper`` groups are read); ``cache``:
+    compiled QPs to reuse (a fresh one if None); ``extra_constraints``: additional
+    :class:`TrajectoryConstraint` rows (e.g. user constraints). Raises :class:`PlanInputError`.
+    """
+    t0 = time.perf_counter()
+    settings = settings or PlannerSettings.from_config(params)
+    cache = cache if cache is not None else QPCache()
+    if request.planner not in PRESETS:
+        raise PlanInputError(
+            f"planner '{request.planner}' unknown (choose from {', '.join(PRESETS)})"
+        )
+    dt = float(request.t_step_s if request.t_step_s is not None else settings.t_step_s)
+    period = robot.control_period_s
+    if not (dt > 0 and abs(dt / period - round(dt / period)) < 1e-6):
+        raise PlanInputError(f"t_step_s={dt} must be a positive multiple of {period} s")
+    start_q = _problem_attr(request.problem, "start_q")
+    if start_q is None:
+        raise PlanInputError("problem has no 'start_q'")
+    start_q = _vector6(start_q, "start_q")
+    if not robot.within_position_limits(start_q):
+        raise PlanInputError(
+            f"problem field 'start_q' {np.round(start_q, 4)} violates the joint limits "
+            f"[{np.round(robot.q_min, 3)}, {np.round(robot.q_max, 3)}]"
+        )
+    goal_q = resolve_goal(request.problem, robot, start_q)
+
+    datasheet = None
+    if request.planner.startswith("gompfit") and request.model_path is None and params is not None:
+        from gompst.constraints.multimodal_model import SuctionDatasheet
+
+        datasheet = SuctionDatasheet.from_config(params.gripper, params.object)
+    try:
+        suction = suction_constraint(
+            request.planner,
+            robot,
+            mass_kg=request.mass_kg,
+            model_path=request.model_path,
+            d_safe=request.d_safe,
+            t_step_s=dt,
+            datasheet=datasheet,
+        )
+    except PresetError as exc:
+        raise PlanInputError(str(exc)) from exc
+    block = _block_spec(request, params)
+    collision = build_collision(request.problem, robot, block, settings)
+    constraints: list[TrajectoryConstraint] = []
+    if collision is not None:
+        constraints.append(collision)
+    if suction is not None:
+        constraints.append(suction)
+    constraints.extend(extra_constraints)
+    suction_checks = [c for c in constraints if c is not collision]
+
+    # Endpoints must be admissible on their own: at rest for as long as one likes.
+    for which, q_end in (("start", start_q), ("goal", goal_q)):
+        rest = np.concatenate([q_end, np.zeros(12)])[None, :]
+        for c in constraints:
+            cv = c.values(rest[:, 0:6].copy(), rest[:, 6:12].copy(), rest[:, 12:18].copy())
+            bad = cv.value - cv.upper
+            if np.any(bad > 1e-9):
+                k = int(np.argmax(bad))
+                label = cv.labels[k] if cv.labels else f"row {k}"
+                return _infeasible(
+                    f"{which} violates constraint '{c.name}' at rest ({label}: "
+                    f"{cv.value[k]:.4g} > {cv.upper[k]:.4g})",
+                    t0,
+                    worst_violation=float(bad[k]),
+                )
+
+    limits = LinearLimits(robot.q_min, robot.q_max, robot.qd_max, robot.qdd_max, robot.qddd_max, dt)
+    t_ruckig = ruckig_time_optimal(start_q, goal_q, robot.qd_max, robot.qdd_max, robot.qddd_max)
+    h0 = max(1, math.ceil(t_ruckig / dt - 1e-9))
+    h_max = max(h0, int(settings.max_motion_time_s / dt))
+    trust_scale = default_trust_scale(robot.qd_max, robot.qdd_max)
+    stats = {"iterations": 0, "qp_solves": 0, "compile_s": 0.0, "linearise_s": 0.0, "qp_s": 0.0}
+    state: dict[str, Any] = {"qp": None}
+    new_qps: list = []
+    cols = [constraint_columns(c) for c in constraints]
+    guess_factor = 1.0 if suction is None else 1.3
+
+    def qp_for(horizon: int):
+        qp = state["qp"]
+        if qp is not None and horizon <= qp.n - 1:
+            return qp
+        n = _capacity(max(horizon, int(guess_factor * h0)), settings.capacity_block)
+        probe = _line_guess(start_q, goal_q, min(horizon, n - 1), n, dt)
+        values = [c.values(probe[:, 0:6], probe[:, 6:12], probe[:, 12:18]) for c in constraints]
+        groups = tuple(
+            GroupStructure(c.name, np.asarray(v.index), cc)
+            for c, v, cc in zip(constraints, values, cols, strict=True)
+        )
+        before = cache.compiles
+        qp = cache.get(QPStructure(n, groups, settings.solver))
+        if cache.compiles != before:
+            new_qps.append(qp)
+        state["qp"] = qp
+        return qp
+
+    def solve_at(horizon: int, warm_x: np.ndarray | None, warm_h: int | None) -> SQPResult:
+        qp = qp_for(horizon)
+        n = qp.n
+        qp.set_problem(limits, start_q, goal_q, horizon)
+        if warm_x is None:
+            x0 = _line_guess(start_q, goal_q, horizon, n, dt)
+        else:
+            x0 = interpolate_warm_start(warm_x, warm_h, horizon, n)
+        res = run_sqp(qp, constraints, x0, trust_scale, settings.sqp)
+        stats["iterations"] += res.iterations
+        stats["qp_solves"] += res.qp_solves
+        stats["linearise_s"] += res.timings.get("linearise_s", 0.0)
+        stats["qp_s"] += res.timings.get("qp_s", 0.0)
+        log.info("H=%d: %s (%d QPs) %s", horizon, res.status, res.qp_solves, res.reason)
+        return res
+
+    search = search_horizon(solve_at, h0, h_max, settings.horizon_growth)
+    stats["compile_s"] = sum(qp.stats.compile_time_s for qp in new_qps)
+    timings = {k: float(v) for k, v in stats.items() if k.endswith("_s")}
+    timings["ruckig_time_s"] = t_ruckig
+    common = {
+        "iterations": stats["iterations"],
+        "qp_solves": stats["qp_solves"],
+        "tried_horizons": search.tried,
+        "timings": timings,
+    }
+    if search.horizon is None:
+        last = max(search.tried) if search.tried else None
+        why = (
+            f"no feasible horizon up to H={h_max} ({h_max * dt:.2f} s); "
+            f"last tried H={last}: {search.tried.get(last, '')}"
+        )
+        return _infeasible(why, t0, **common)
+    h = search.horizon
+    x = search.solution.x[: h + 1]
+    q, qd, qdd = (np.ascontiguousarray(x[:, s]) for s in (slice(0, 6), slice(6, 12), slice(12, 18)))
+    report = check_feasibility(
+        q,
+        qd,
+        qdd,
+        dt,
+        q_min=robot.q_min,
+        q_max=robot.q_max,
+        qd_max=robot.qd_max,
+        qdd_max=robot.qdd_max,
+        qddd_max=robot.qddd_max,
+        start_q=start_q,
+        goal_q=goal_q,
+        collision=collision,
+        margin_m=settings.collision_margin_m,
+        suction=suction_checks,
+    )
+    compute = time.perf_counter() - t0
+    if not report.feasible:
+        return _infeasible(
+            f"final check failed at H={h}: {report.reason}",
+            t0,
+            worst_violation=report.worst_violation,
+            report=report,
+            horizon=h,
+            **common,
+        )
+    meta = {
+        "planner": request.planner,
+        "problem": str(_problem_attr(request.problem, "name") or ""),
+        "mass_kg": request.mass_kg,
+        "d_safe": request.d_safe if request.planner == "gompst" else None,
+        "h": getattr(suction, "h", None),
+        "model_path": None if request.model_path is None else str(request.model_path),
+        "horizon": h,
+        "qp_solves": stats["qp_solves"],
+        "compute_time_s": compute,
+        "ruckig_time_s": t_ruckig,
+        "collision_margin_m": settings.collision_margin_m,
+        "start_q": start_q.tolist(),
+        "goal_q": goal_q.tolist(),
+    }
+    traj = Trajectory(dt, q, qd, qdd, meta)
+    return PlanResult(
+        status=PlanStatus.FEASIBLE,
+        trajectory=traj,
+        motion_time_s=traj.motion_time_s,
+        compute_time_s=compute,
+        worst_violation=report.worst_violation,
+        reason="",
+        horizon=h,
+        report=report,
+        **common,
+    )

@@ -1,0 +1,339 @@
+"""The convex subproblem of the SQP: one CVXPY problem per *structure*, compiled once.
+
+Decision variable ``X`` of shape (N, 18): row ``t`` is waypoint ``x_t = (q_t, q̇_t, q̈_t)`` in
+(rad, rad/s, rad/s²), ``N = N_cap`` the capacity of the compiled problem. A horizon ``H < N_cap``
+is imposed through a *tail mask* parameter: waypoints ``t ≥ H`` are pinned to the goal at rest,
+so a single compiled problem serves every horizon of the time search (the objective and all
+constraints are trivially satisfied on the pinned tail). This is what makes the horizon search
+cheap: no re-compilation when ``H`` changes, and none inside the SQP loop.
+
+The QP at the current iterate ``X̄`` (all parameters, DPP):
+
+    min  ½ w Σ_t ‖q̈_t‖² + μ Σ_g 1ᵀ σ_g
+    s.t. X_0 = x_start;  X_t = x_goal for tail t (mask);
+         q_{t+1} = q_t + q̇_t dt + ½ q̈_t dt²,   q̇_{t+1} = q̇_t + q̈_t dt      (t < N−1)
+         lo ≤ X_t ≤ hi (joint position, velocity, acceleration boxes)
+         |q̈_{t+1} − q̈_t| ≤ j_max dt                                          (jerk)
+         |X − X̄| ≤ trust (elementwise; the trust-region box)
+         Σ_j J_{g,j} · X[index_g[:, j], cols_g] ≤ b_g + σ_g,  σ_g ≥ 0     (linearised rows)
+
+where for every non-linear constraint group ``g`` (a :class:`~gompst.constraints.base.
+TrajectoryConstraint`) with ``M`` rows of window ``w``, ``J_{g,j}`` is an (M, |cols_g|) parameter
+(one per window slot, never a dense M × 18N matrix) and ``b_g = upper − value + Σ_j J_{g,j} ·
+X̄[index_g[:, j]]``. The window index arrays are part of the structure (they are fixed per
+constraint family and horizon capacity); ``cols_g`` selects the state columns the rows depend on
+(collision rows use ``q`` only). The ℓ1 penalty ``μ`` on the slacks ``σ`` is the TrajOpt-style
+exact penalty; the SQP (``gompst.planner.sqp``) owns the trust-region / penalty logic.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+
+from gompst.constraints.base import STATE_DIM
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "GroupStructure",
+    "LinearLimits",
+    "QPCache",
+    "QPSolution",
+    "QPStructure",
+    "TransportQP",
+]
+
+N_JOINTS = 6
+Q = slice(0, 6)
+QD = slice(6, 12)
+QDD = slice(12, 18)
+
+
+@dataclass(frozen=True)
+class GroupStructure:
+    """Sparsity structure of one non-linear constraint group.
+
+    ``index`` (M, w) int waypoint indices of each row's window; ``cols`` the state columns (of 18)
+    the rows depend on. ``key`` is hashable (includes a digest of ``index``).
+    """
+
+    name: str
+    index: np.ndarray
+    cols: tuple[int, ...]
+
+    @property
+    def rows(self) -> int:
+        return int(self.index.shape[0])
+
+    @property
+    def window(self) -> int:
+        return int(self.index.shape[1])
+
+    @property
+    def key(self) -> tuple:
+        digest = hashlib.sha1(
+            np.ascontiguousarray(self.index, dtype=np.int64).tobytes()
+        ).hexdigest()
+        return (self.name, self.index.shape, self.cols, digest)
+
+
+@dataclass(frozen=True)
+class QPStructure:
+    """Everything that changes the compiled problem: capacity and the constraint groups."""
+
+    n_waypoints: int
+    groups: tuple[GroupStructure, ...]
+    solver: str = "CLARABEL"
+
+    @property
+    def key(self) -> tuple:
+        return (self.n_waypoints, self.solver, tuple(g.key for g in self.groups))
+
+
+@dataclass(frozen=True)
+class LinearLimits:
+    """Per-joint limits (6,) each: rad, rad/s, rad/s², rad/s³; and the step ``dt_s``."""
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qd_max: np.ndarray
+    qdd_max: np.ndarray
+    qddd_max: np.ndarray
+    dt_s: float
+
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """(18,) lower and upper bounds of one waypoint state."""
+        lo = np.concatenate([self.q_min, -self.qd_max, -self.qdd_max])
+        hi = np.concatenate([self.q_max, self.qd_max, self.qdd_max])
+        return lo, hi
+
+
+@dataclass
+class QPSolution:
+    """Result of one QP solve. ``x`` (N, 18) or None; ``slack`` per group; times in s."""
+
+    status: str
+    x: np.ndarray | None
+    slack: list[np.ndarray]
+    objective_smooth: float
+    solve_time_s: float
+
+    @property
+    def ok(self) -> bool:
+        return self.x is not None
+
+    @property
+    def slack_total(self) -> float:
+        return float(sum(float(np.sum(s)) for s in self.slack))
+
+
+@dataclass
+class QPStats:
+    """Counters for a compiled problem (where the time goes)."""
+
+    compile_time_s: float = 0.0
+    solves: int = 0
+    solve_time_s: float = 0.0
+    solver_time_s: float = 0.0
+
+
+class TransportQP:
+    """One compiled CVXPY problem of a given :class:`QPStructure` (see the module docstring).
+
+    Not thread-safe: the parameters are the problem's state. Use :class:`QPCache` to share.
+    """
+
+    def __init__(self, structure: QPStructure) -> None:
+        self.structure = structure
+        n = structure.n_waypoints
+        if n < 2:
+            raise ValueError(f"the QP needs at least 2 waypoints, got {n}")
+        self.n = n
+        self.stats = QPStats()
+        t0 = time.perf_counter()
+        X = cp.Variable((n, STATE_DIM), name="X")
+        self.X = X
+        self.dt = cp.Parameter(nonneg=True, name="dt")
+        self.dt2h = cp.Parameter(nonneg=True, name="dt2_half")
+        self.jdt = cp.Parameter((n - 1, N_JOINTS), nonneg=True, name="jerk_dt")
+        self.lo = cp.Parameter((n, STATE_DIM), name="lo")
+        self.hi = cp.Parameter((n, STATE_DIM), name="hi")
+        self.start = cp.Parameter(STATE_DIM, name="start")
+        self.tail_mask = cp.Parameter((n, STATE_DIM), nonneg=True, name="tail_mask")
+        self.tail_goal = cp.Parameter((n, STATE_DIM), name="tail_goal")
+        self.x_ref = cp.Parameter((n, STATE_DIM), name="x_ref")
+        self.trust = cp.Parameter((n, STATE_DIM), nonneg=True, name="trust")
+        self.penalty = cp.Parameter(nonneg=True, name="penalty")
+        self.weight = cp.Parameter(nonneg=True, name="objective_weight")
+
+        cons = [
+            X[0, :] == self.start,
+            cp.multiply(self.tail_mask, X) == self.tail_goal,
+            X[1:, Q] == X[:-1, Q] + self.dt * X[:-1, QD] + self.dt2h * X[:-1, QDD],
+            X[1:, QD] == X[:-1, QD] + self.dt * X[:-1, QDD],
+            X - self.lo >= 0,
+            self.hi - X >= 0,
+            X[1:, QDD] - X[:-1, QDD] <= self.jdt,
+            X[:-1, QDD] - X[1:, QDD] <= self.jdt,
+            X - self.x_ref <= self.trust,
+            self.x_ref - X <= self.trust,
+        ]
+        self.group_jac: list[list[cp.Parameter]] = []
+        self.group_rhs: list[cp.Parameter] = []
+        self.slacks: list[cp.Variable] = []
+        penalty_terms = []
+        for gi, g in enumerate(structure.groups):
+            if g.index.min(initial=0) < 0 or g.index.max(initial=0) >= n:
+                raise ValueError(f"constraint group '{g.name}': window index outside 0..{n - 1}")
+            jac = [cp.Parameter((g.rows, len(g.cols)), name=f"J{gi}_{j}") for j in range(g.window)]
+            rhs = cp.Parameter(g.rows, name=f"b{gi}")
+            slack = cp.Variable(g.rows, nonneg=True, name=f"slack{gi}")
+            cols = list(g.cols)
+            lhs = 0
+            for j in range(g.window):
+                gathered = X[g.index[:, j], :][:, cols]
+                lhs = lhs + cp.sum(cp.multiply(jac[j], gathered), axis=1)
+            cons.append(lhs <= rhs + slack)
+            self.group_jac.append(jac)
+            self.group_rhs.append(rhs)
+            self.slacks.append(slack)
+            penalty_terms.append(cp.sum(slack))
+        smooth = 0.5 * self.weight * cp.sum_squares(X[:, QDD])
+        objective = smooth + (
+            self.penalty * cp.sum(cp.hstack(penalty_terms)) if penalty_terms else 0
+        )
+        self._smooth = smooth
+        self.problem = cp.Problem(cp.Minimize(objective), cons)
+        if not self.problem.is_dpp():
+            raise RuntimeError("TransportQP is not DPP: every solve would re-canonicalise")
+        self._compiled = False
+        self.stats.compile_time_s = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ parameters
+    def set_problem(
+        self,
+        limits: LinearLimits,
+        start_q: np.ndarray,
+        goal_q: np.ndarray,
+        horizon: int,
+        objective_weight: float = 1.0,
+    ) -> None:
+        """Set the per-problem parameters: limits, start/goal at rest, horizon ``H``.
+
+        ``start_q``, ``goal_q`` (6,) rad; ``1 ≤ horizon ≤ N_cap − 1``.
+        """
+        if not 1 <= horizon <= self.n - 1:
+            raise ValueError(f"horizon {horizon} outside 1..{self.n - 1} of this compiled QP")
+        n = self.n
+        self.dt.value = float(limits.dt_s)
+        self.dt2h.value = 0.5 * float(limits.dt_s) ** 2
+        self.jdt.value = np.tile(limits.qddd_max * limits.dt_s, (n - 1, 1))
+        lo, hi = limits.box()
+        self.lo.value = np.tile(lo, (n, 1))
+        self.hi.value = np.tile(hi, (n, 1))
+        zeros = np.zeros(N_JOINTS)
+        self.start.value = np.concatenate([start_q, zeros, zeros])
+        goal = np.concatenate([goal_q, zeros, zeros])
+        mask = np.zeros((n, STATE_DIM))
+        mask[horizon:, :] = 1.0
+        self.tail_mask.value = mask
+        self.tail_goal.value = mask * goal
+        self.weight.value = float(objective_weight)
+        self.horizon = horizon
+
+    def set_iterate(
+        self,
+        x_ref: np.ndarray,
+        trust: np.ndarray,
+        penalty: float,
+        linearisations: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    ) -> None:
+        """Set the linearisation point ``x_ref`` (N, 18), the trust box (N, 18) ≥ 0, the penalty
+        ``μ`` and, per group, ``(value − upper (M,), jac (M, w, |cols|), rhs (M,))``: ``rhs`` is
+        computed here if given as None."""
+        self.x_ref.value = x_ref
+        self.trust.value = trust
+        self.penalty.value = float(penalty)
+        if len(linearisations) != len(self.structure.groups):
+            raise ValueError("one linearisation per constraint group is required")
+        for gi, (g, (excess, jac, _)) in enumerate(
+            zip(self.structure.groups, linearisations, strict=True)
+        ):
+            cols = list(g.cols)
+            jx = np.zeros(g.rows)
+            for j in range(g.window):
+                block = jac[:, j, :]
+                self.group_jac[gi][j].value = block
+                jx += np.einsum("mc,mc->m", block, x_ref[g.index[:, j]][:, cols])
+            self.group_rhs[gi].value = jx - excess
+
+    # ------------------------------------------------------------------ solving
+    def solve(self) -> QPSolution:
+        """Solve with the current parameters. Never raises on solver failure: status says."""
+        solver = self.structure.solver
+        kwargs: dict = {}
+        if solver == "OSQP":
+            kwargs = {"warm_start": True, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True}
+        t0 = time.perf_counter()
+        try:
+            self.problem.solve(solver=solver, enforce_dpp=True, **kwargs)
+            status = str(self.problem.status)
+        except cp.error.SolverError as exc:
+            status = f"solver_error: {exc}"
+        dt = time.perf_counter() - t0
+        self.stats.solves += 1
+        self.stats.solve_time_s += dt
+        stats = self.problem.solver_stats
+        if stats is not None and stats.solve_time is not None:
+            self.stats.solver_time_s += float(stats.solve_time)
+        if not self._compiled:
+            self._compiled = True
+            comp = getattr(self.problem, "compilation_time", None)
+            if comp:
+                self.stats.compile_time_s += float(comp)
+        good = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
+        x = self.X.value if good else None
+        if x is not None and not np.all(np.isfinite(x)):
+            x, status = None, "non_finite_solution"
+        slack = [np.maximum(s.value, 0.0) if good else np.zeros(s.shape) for s in self.slacks]
+        smooth = float(self._smooth.value) if good else float("nan")
+        return QPSolution(status, None if x is None else np.array(x), slack, smooth, dt)
+
+
+@dataclass
+class QPCache:
+    """Compiled problems keyed by :attr:`QPStructure.key`, reused across horizons and problems.
+
+    Create one per process (or per benchmark) and pass it to the planner; there is no global
+    cache. ``max_entries`` bounds memory (oldest evicted first).
+    """
+
+    max_entries: int = 16
+    _entries: dict = field(default_factory=dict)
+    compiles: int = 0
+
+    def get(
+        self, structure: QPStructure, builder: Callable[[QPStructure], TransportQP] = TransportQP
+    ) -> TransportQP:
+        key = structure.key
+        qp = self._entries.get(key)
+        if qp is None:
+            qp = builder(structure)
+            self.compiles += 1
+            log.debug(
+                "compiled QP structure N=%d groups=%d", structure.n_waypoints, len(structure.groups)
+            )
+            if len(self._entries) >= self.max_entries:
+                self._entries.pop(next(iter(self._entries)))
+            self._entries[key] = qp
+        return qp
+
+    def __len__(self) -> int:
+        return len(self._entries)

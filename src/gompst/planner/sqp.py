@@ -1,0 +1,245 @@
+"""Trust-region SQP with an ℓ1 exact penalty (TrajOpt-style merit) at a fixed horizon.
+
+Merit of a trajectory ``X`` (N, 18):  ``φ(X) = ½ w Σ‖q̈‖² + μ Σ_rows max(g(X) − upper, 0)``.
+Each iteration linearises the non-linear constraint groups at the accepted iterate ``X̄``, solves
+the QP of :mod:`gompst.planner.qp` inside the trust box ``|X − X̄| ≤ Δ · scale`` and compares the
+*actual* merit decrease with the decrease the QP model predicts (its slacks are the linearised
+violations):
+
+- ratio ≥ ``accept_ratio`` → accept; ratio ≥ ``grow_ratio`` → Δ ← min(Δ·grow, Δ_max);
+- otherwise reject and Δ ← Δ·shrink;
+- when the predicted decrease is negligible or Δ < Δ_min: if the constraints hold we are done,
+  else μ ← μ·``penalty_growth`` (up to ``penalty_max``: then the horizon is declared infeasible).
+
+Iteration 0 is a projection: a QP with an (effectively) unbounded trust box from the warm start,
+which need not satisfy the dynamics. If that QP is infeasible, the *linear* constraints (limits,
+jerk, dynamics, start/goal at rest in ``H`` steps) cannot be met, whatever the non-linear ones:
+the horizon is too short — detected in one QP solve.
+
+With ``stop_when_feasible`` (used by the horizon search, which only needs to know whether ``H``
+works) the SQP returns as soon as an accepted iterate satisfies every non-linear constraint.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gompst.constraints.base import ConstraintValue, TrajectoryConstraint
+from gompst.planner.qp import QDD, TransportQP
+
+log = logging.getLogger(__name__)
+
+__all__ = ["SQPResult", "SQPSettings", "constraint_columns", "default_trust_scale", "run_sqp"]
+
+
+@dataclass(frozen=True)
+class SQPSettings:
+    """Trust-region / penalty parameters. Trust sizes are multiples of ``trust_scale`` (18,)."""
+
+    max_iterations: int = 25
+    trust_initial: float = 0.3
+    trust_min: float = 1e-3
+    trust_max: float = 2.0
+    trust_grow: float = 2.0
+    trust_shrink: float = 0.3
+    accept_ratio: float = 0.1
+    grow_ratio: float = 0.75
+    penalty_initial: float = 1e5
+    penalty_growth: float = 10.0
+    penalty_max: float = 1e8
+    constraint_tol: float = 1e-4
+    improvement_tol: float = 1e-5
+    projection_trust: float = 1e3
+    stop_when_feasible: bool = True
+
+
+def default_trust_scale(qd_max: np.ndarray, qdd_max: np.ndarray) -> np.ndarray:
+    """(18,) per-component trust-box scale: 1 rad, 1 × q̇_max, 1 × q̈_max."""
+    return np.concatenate([np.ones(6), np.asarray(qd_max), np.asarray(qdd_max)])
+
+
+@dataclass
+class SQPResult:
+    """Outcome at one horizon. ``x`` (N, 18) the best iterate; ``violation`` its worst excess of a
+    non-linear row (units of that row); ``status`` in {feasible, infeasible, linear_infeasible,
+    qp_failure}."""
+
+    status: str
+    x: np.ndarray | None
+    violation: float
+    iterations: int
+    qp_solves: int
+    reason: str = ""
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        return self.status == "feasible"
+
+
+def constraint_columns(constraint: TrajectoryConstraint) -> tuple[int, ...]:
+    """State columns (of 18) the constraint's rows depend on: its ``jacobian_columns`` attribute
+    when it declares one (e.g. collision: q only), else all 18."""
+    cols = getattr(constraint, "jacobian_columns", None)
+    return tuple(range(18)) if cols is None else tuple(int(c) for c in cols)
+
+
+def _split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return x[:, 0:6], x[:, 6:12], x[:, 12:18]
+
+
+def _evaluate(
+    constraints: Sequence[TrajectoryConstraint], x: np.ndarray, jacobian: bool
+) -> list[ConstraintValue]:
+    q, qd, qdd = _split(x)
+    q, qd, qdd = np.ascontiguousarray(q), np.ascontiguousarray(qd), np.ascontiguousarray(qdd)
+    return [c.evaluate(q, qd, qdd) if jacobian else c.values(q, qd, qdd) for c in constraints]
+
+
+def _violation_sum(values: Sequence[ConstraintValue]) -> float:
+    return float(sum(float(np.sum(v.violation)) for v in values))
+
+
+def _violation_max(values: Sequence[ConstraintValue]) -> float:
+    return max((v.worst_violation for v in values), default=0.0)
+
+
+def _check_finite(values: Sequence[ConstraintValue], names: Sequence[str]) -> None:
+    for v, name in zip(values, names, strict=True):
+        if not (np.all(np.isfinite(v.value)) and np.all(np.isfinite(v.jacobian))):
+            raise FloatingPointError(f"constraint '{name}' returned NaN/inf values or Jacobian")
+
+
+def run_sqp(
+    qp: TransportQP,
+    constraints: Sequence[TrajectoryConstraint],
+    x_init: np.ndarray,
+    trust_scale: np.ndarray,
+    settings: SQPSettings = SQPSettings(),
+) -> SQPResult:
+    """Solve the SQP at the horizon already set on ``qp`` (``qp.set_problem``), from ``x_init``.
+
+    ``constraints`` are in the order of ``qp.structure.groups``. ``x_init`` (N, 18).
+    """
+    n = qp.n
+    if x_init.shape != (n, 18):
+        raise ValueError(f"x_init must be ({n}, 18), got {x_init.shape}")
+    cols = [list(g.cols) for g in qp.structure.groups]
+    names = [g.name for g in qp.structure.groups]
+    weight = float(qp.weight.value)
+    scale = np.broadcast_to(trust_scale, (n, 18))
+    timings = {"linearise_s": 0.0, "qp_s": 0.0}
+    solves = 0
+
+    def linearisation(values: Sequence[ConstraintValue]):
+        return [
+            (v.value - v.upper, v.jacobian[:, :, c], None)
+            for v, c in zip(values, cols, strict=True)
+        ]
+
+    def smooth(x: np.ndarray) -> float:
+        return 0.5 * weight * float(np.sum(x[:, QDD] ** 2))
+
+    def eval_timed(x: np.ndarray) -> list[ConstraintValue]:
+        t0 = time.perf_counter()
+        vals = _evaluate(constraints, x, jacobian=True)
+        timings["linearise_s"] += time.perf_counter() - t0
+        _check_finite(vals, names)
+        return vals
+
+    def solve_timed():
+        nonlocal solves
+        sol = qp.solve()
+        solves += 1
+        timings["qp_s"] += sol.solve_time_s
+        return sol
+
+    # Iteration 0: projection onto the linear constraints (+ linearised rows, penalised).
+    penalty = settings.penalty_initial
+    values = eval_timed(x_init)
+    qp.set_iterate(x_init, scale * settings.projection_trust, penalty, linearisation(values))
+    sol = solve_timed()
+    if not sol.ok:
+        status = "linear_infeasible" if "infeasible" in sol.status else "qp_failure"
+        return SQPResult(
+            status, None, float("inf"), 0, solves, f"projection QP: {sol.status}", timings
+        )
+    x = sol.x
+    values = eval_timed(x)
+    viol_max = _violation_max(values)
+    merit = smooth(x) + penalty * _violation_sum(values)
+    trust = settings.trust_initial
+    iterations = 0
+    if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
+        return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
+
+    while iterations < settings.max_iterations:
+        iterations += 1
+        qp.set_iterate(x, scale * trust, penalty, linearisation(values))
+        sol = solve_timed()
+        if not sol.ok:
+            trust *= settings.trust_shrink
+            if trust < settings.trust_min:
+                return SQPResult(
+                    "qp_failure", x, viol_max, iterations, solves, f"QP: {sol.status}", timings
+                )
+            continue
+        model_merit = smooth(sol.x) + penalty * sol.slack_total
+        predicted = merit - model_merit
+        log.debug(
+            "it %d: merit %.6g model %.6g viol %.3g trust %.3g penalty %.3g",
+            iterations,
+            merit,
+            model_merit,
+            viol_max,
+            trust,
+            penalty,
+        )
+        converged_model = predicted <= settings.improvement_tol * max(1.0, abs(merit))
+        if not converged_model:
+            new_values = eval_timed(sol.x)
+            new_merit = smooth(sol.x) + penalty * _violation_sum(new_values)
+            ratio = (merit - new_merit) / predicted
+            if ratio >= settings.accept_ratio:
+                x, values, merit = sol.x, new_values, new_merit
+                viol_max = _violation_max(values)
+                if ratio >= settings.grow_ratio:
+                    trust = min(trust * settings.trust_grow, settings.trust_max)
+                if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
+                    return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
+                continue
+            trust *= settings.trust_shrink
+            if trust >= settings.trust_min:
+                continue
+        # Converged for this penalty (model predicts no progress, or the trust box collapsed).
+        if viol_max <= settings.constraint_tol:
+            return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
+        if penalty * settings.penalty_growth > settings.penalty_max:
+            return SQPResult(
+                "infeasible",
+                x,
+                viol_max,
+                iterations,
+                solves,
+                f"non-linear constraints still violated by {viol_max:.3g} at the maximum penalty",
+                timings,
+            )
+        penalty *= settings.penalty_growth
+        trust = max(trust, settings.trust_initial)
+        merit = smooth(x) + penalty * _violation_sum(values)
+    if viol_max <= settings.constraint_tol:
+        return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
+    return SQPResult(
+        "infeasible",
+        x,
+        viol_max,
+        iterations,
+        solves,
+        f"iteration limit {settings.max_iterations} with violation {viol_max:.3g}",
+        timings,
+    )

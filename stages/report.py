@@ -1,0 +1,155 @@
+"""DVC stage `report`: Table 1, the figures and the metrics from the plans and trials tables.
+
+    python stages/report.py
+
+Reads params.yaml (experiment, planner.h, planner.d_safe, object.train_masses_kg, robot,
+gripper, paths), ``{paths.plans}/{table,grid}.csv``, ``{paths.evaluation}/trials.csv``, the
+example trajectories and the headline learned model. Writes into ``{paths.results}``:
+``table1.md``, ``table1.tex``, ``table1.csv`` (long form), ``suction_grid.csv``,
+``suction_grid.png``, ``success_vs_time.png``, ``example_boundary.png`` and ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gompst.config import get, get_float, load_params
+from gompst.experiments import figures
+from gompst.experiments.cases import ExperimentCases, Variant, build_cases, model_path
+from gompst.experiments.report import (
+    format_latex,
+    format_markdown,
+    metrics,
+    replace_block,
+    stage_times_markdown,
+    summarise,
+    to_csv,
+)
+from gompst.io import atomic_write_json, atomic_write_text
+
+logger = logging.getLogger("stages.report")
+
+
+def example_curves(cfg, cases: ExperimentCases, plans: pd.DataFrame) -> list[figures.ExampleCurve]:
+    """J-GOMP, multimodal GOMP-FIT and the headline GOMP-ST trajectories of the example problem
+    and mass, with their specific force and the headline model's g_θ along them."""
+    from gompst.constraints.learned import LearnedSuctionConstraint
+    from gompst.planner.trajectory import Trajectory
+    from gompst.robot.model import load_robot
+    from gompst.robot.specific_force import specific_force
+
+    problem = get(cfg, "experiment.example.problem", str)
+    mass = get_float(cfg, "experiment.example.mass_kg", minimum=0.0)
+    robot = load_robot(cfg.robot, cfg.gripper)
+    constraint = LearnedSuctionConstraint(
+        robot,
+        model_path(cfg, cases.headline),
+        mass_kg=mass,
+        d_safe=cases.headline.d_safe,
+        t_step_s=get_float(cfg, "planner.t_step_s", minimum=0.0),
+    )
+    curves = []
+    for variant in (Variant("jgomp"), Variant("gompfit-multimodal"), cases.headline):
+        rows = plans[
+            (plans["method"] == variant.method)
+            & (plans["problem"] == problem)
+            & plans["feasible"].astype(bool)
+            & (plans["mass_kg"].isna() | np.isclose(plans["mass_kg"].fillna(-1), mass))
+        ]
+        if variant.method == "gompst":
+            rows = rows[(rows["h"] == variant.h) & np.isclose(rows["d_safe"], variant.d_safe)]
+        if rows.empty:
+            logger.warning(
+                "no feasible %s plan for the example %s @ %g kg", variant.label, problem, mass
+            )
+            continue
+        traj = Trajectory.load(rows.iloc[0]["trajectory"])
+        s = specific_force(robot, traj.q, traj.qd, traj.qdd)
+        curves.append(
+            figures.ExampleCurve(variant.label, traj.times_s, s, constraint.probabilities(s))
+        )
+    return curves
+
+
+def update_readme(readme: Path, results: Path, stage_times: Path | None) -> None:
+    """Fill the generated blocks of ``results/README.md`` from the report's outputs (run by hand
+    after a full `dvc repro`; the README itself is not a stage output, so its discussion stays
+    hand-written)."""
+    text = readme.read_text(encoding="utf-8")
+    table = (results / "table1.md").read_text(encoding="utf-8")
+    text = replace_block(text, "table1", table)
+    if stage_times is not None:
+        times = json.loads(stage_times.read_text(encoding="utf-8"))
+        text = replace_block(text, "stage-times", stage_times_markdown(times))
+    atomic_write_text(readme, text)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--params", default="params.yaml")
+    parser.add_argument(
+        "--update-readme",
+        type=Path,
+        metavar="README",
+        help="instead of the stage: fill README's generated blocks from the results",
+    )
+    parser.add_argument("--stage-times", type=Path, help="with --update-readme: stage times JSON")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    cfg = load_params(args.params)
+    if args.update_readme is not None:
+        update_readme(args.update_readme, Path(get(cfg, "paths.results", str)), args.stage_times)
+        return
+    cases = build_cases(cfg)
+    plans_dir = Path(get(cfg, "paths.plans", str))
+    plans = pd.read_csv(plans_dir / "table.csv")
+    grid = pd.read_csv(plans_dir / "grid.csv")
+    trials = pd.read_csv(Path(get(cfg, "paths.evaluation", str)) / "trials.csv")
+    train_masses = get(cfg, "object.train_masses_kg", list)
+    out = Path(get(cfg, "paths.results", str))
+    name = get(cfg, "experiment_name", str)
+
+    table = summarise(cases, plans, trials)
+    atomic_write_text(out / "table1.csv", to_csv(table))
+    title = f"Table 1 in the virtual cell (experiment `{name}`)"
+    atomic_write_text(out / "table1.md", format_markdown(table, cases, train_masses, title))
+    atomic_write_text(out / "table1.tex", format_latex(table, cases, train_masses))
+    result = metrics(table, cases, plans)
+    result["experiment"] = name
+    atomic_write_json(out / "metrics.json", result)
+
+    grid_cols = ["problem", "h", "d_safe", "mass_kg", "feasible", "motion_time_s", "status"]
+    atomic_write_text(
+        out / "suction_grid.csv",
+        grid.loc[:, grid_cols].to_csv(index=False, float_format="%.6g", na_rep=""),
+    )
+    figures.suction_grid(grid, train_masses, out / "suction_grid.png")
+    table["label"] = table["variant"].map(lambda v: v.label)
+    figures.success_vs_time(table, out / "success_vs_time.png")
+    curves = example_curves(cfg, cases, plans)
+    figures.example_boundary(
+        curves,
+        cases.headline.d_safe,
+        f"{get(cfg, 'experiment.example.problem', str)}, "
+        f"{get_float(cfg, 'experiment.example.mass_kg'):g} kg: learned g_θ of "
+        f"{cases.headline.label}",
+        out / "example_boundary.png",
+    )
+    head = result["headline"]
+    logger.info(
+        "headline %s: success %s, motion time %s s, speedup %s",
+        cases.headline.label,
+        head["success_rate"],
+        head["motion_time_s"],
+        "n/a" if head["speedup_vs_multimodal"] is None else f"{head['speedup_vs_multimodal']:+.0%}",
+    )
+
+
+if __name__ == "__main__":
+    main()

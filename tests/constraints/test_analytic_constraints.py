@@ -1,0 +1,199 @@
+"""Analytic suction models: the rigid-cup solver against an LP, fits, and constraint Jacobians."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from gompst.constraints.analytic import (
+    MultimodalConstraint,
+    UnimodalConstraint,
+    load_analytic_models,
+    save_analytic_models,
+)
+from gompst.constraints.multimodal_model import (
+    SuctionDatasheet,
+    fit_multimodal,
+    load_vectors,
+    solve_quasi_static,
+)
+from gompst.constraints.suction import load_angle
+from gompst.robot.specific_force import specific_force
+
+
+@pytest.fixture(scope="module")
+def sheet(params):
+    return SuctionDatasheet.from_config(params.gripper, params.object)
+
+
+def lp_holds(sheet: SuctionDatasheet, mass_kg: float, s: np.ndarray) -> bool:
+    """Independent check: do cup forces exist that satisfy eqs. (1)–(5) with α ≥ 0, β ≤ μα?
+
+    Variables α_i, β_i (friction along the tangential load direction t̂); force and the full
+    3-D moment balance about the centroid as equalities; any load distribution allowed (no
+    rigid-plate closure), so this is a relaxation of the solver's model.
+    """
+    n = sheet.n_cups
+    fs = sheet.suction_force_per_cup_n
+    c = sheet.centroid_height_m(mass_kg)
+    x, y = sheet.cup_xy_m[:, 0], sheet.cup_xy_m[:, 1]
+    st = np.hypot(s[0], s[1])
+    t = s[:2] / st if st > 1e-12 else np.array([1.0, 0.0])
+    a_eq, b_eq = [], []
+    a_eq.append(np.r_[np.ones(n), np.zeros(n)])  # Σ(α − F_s) = m s_z
+    b_eq.append(mass_kg * s[2] + n * fs)
+    a_eq.append(np.r_[np.zeros(n), np.ones(n)])  # Σβ = m‖s_xy‖
+    b_eq.append(mass_kg * st)
+    # M_x: Σ y_i (α_i − F_s) + c Σ β_i t_y = 0;  M_y: −c Σ β_i t_x − Σ x_i (α_i − F_s) = 0
+    a_eq.append(np.r_[y, c * t[1] * np.ones(n)])
+    b_eq.append(fs * y.sum())
+    a_eq.append(np.r_[-x, -c * t[0] * np.ones(n)])
+    b_eq.append(-fs * x.sum())
+    a_eq.append(np.r_[np.zeros(n), x * t[1] - y * t[0]])  # M_z
+    b_eq.append(0.0)
+    a_ub = np.hstack([-sheet.friction_mu * np.eye(n), np.eye(n)])  # β − μα ≤ 0
+    res = linprog(
+        np.zeros(2 * n),
+        A_ub=a_ub,
+        b_ub=np.zeros(n),
+        A_eq=np.array(a_eq),
+        b_eq=np.array(b_eq),
+        bounds=[(0, None)] * (2 * n),
+        method="highs",
+    )
+    return res.status == 0
+
+
+def test_solver_satisfies_balance_equations(sheet):
+    rng = np.random.default_rng(0)
+    s = rng.normal(0, 15, size=(50, 3))
+    m = 1.5
+    sol = solve_quasi_static(sheet, m, s)
+    fs, c = sheet.suction_force_per_cup_n, sheet.centroid_height_m(m)
+    xy = sheet.cup_xy_m
+    ok = np.isfinite(sol.gamma)
+    for k in np.flatnonzero(ok):
+        st = np.hypot(*s[k, :2])
+        t = s[k, :2] / st
+        forces = np.column_stack(
+            [sol.beta[k] * t[0], sol.beta[k] * t[1], sol.alpha[k] - fs]
+        )  # per cup, on the block
+        np.testing.assert_allclose(forces.sum(0), m * s[k], atol=1e-9)
+        r = np.column_stack([xy, -c * np.ones(4)])
+        np.testing.assert_allclose(np.cross(r, forces).sum(0), 0.0, atol=1e-9)
+
+
+def test_solver_agrees_with_linear_program(sheet):
+    rng = np.random.default_rng(1)
+    agree = total = 0
+    for _ in range(150):
+        m = float(rng.choice([1.3, 1.5, 2.0]))
+        theta = rng.uniform(0, math.radians(150))
+        psi = rng.uniform(0, 2 * math.pi)
+        a = rng.uniform(1.0, 70.0)
+        s = load_vectors(np.array(theta), np.array(a), psi)
+        held = bool(solve_quasi_static(sheet, m, s).held)
+        # Skip loads within 1 % of the boundary along the ray (solver tolerance).
+        near = {bool(solve_quasi_static(sheet, m, s * f).held) for f in (0.99, 1.01)}
+        if held:
+            assert lp_holds(sheet, m, s), f"solver holds but LP infeasible at {s}"
+        if len(near) == 1:
+            total += 1
+            agree += held == lp_holds(sheet, m, s)
+    assert total > 100
+    assert agree == total
+
+
+def test_tall_block_fails_by_moment_and_stays_within_lp(params):
+    # A light, tall block (low density): moment imbalance before sliding at shear loads.
+    sheet = SuctionDatasheet.from_config(params.gripper, {**params.object, "density_kg_m3": 400.0})
+    s = load_vectors(np.array(math.radians(80)), np.array(25.0), 0.0)
+    sol = solve_quasi_static(sheet, 1.5, s)
+    assert bool(sol.moment_imbalance)
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        s = load_vectors(
+            np.array(rng.uniform(0, 2.5)), np.array(rng.uniform(1, 60)), rng.uniform(0, 6.28)
+        )
+        if bool(solve_quasi_static(sheet, 1.5, s).held):
+            assert lp_holds(sheet, 1.5, s)
+
+
+def test_fit_converges_to_unimodal_and_fits_boundary(sheet):
+    fit = fit_multimodal(sheet, 1.5, a_grid_step=0.02)
+    a_fail = sheet.unimodal_a_fail(1.5)
+    assert a_fail == pytest.approx(4 * 30e3 * math.pi * 0.026**2 / 4 / 1.5)
+    assert fit.boundary[0] == pytest.approx(a_fail, abs=0.03)
+    assert fit.mode[0] == "force_imbalance"
+    assert fit.mode[len(fit.mode) // 2] == "sliding"
+    # Not monotonic (paper Fig. a_v_theta): a minimum strictly inside the range.
+    k = int(np.argmin(fit.boundary))
+    assert 0 < k < len(fit.boundary) - 1
+    # Sliding boundary in closed form: a = μ n F_s / (m (sin θ + μ cos θ)).
+    th = fit.theta_rad[10:]
+    mu, nfs = sheet.friction_mu, 4 * sheet.suction_force_per_cup_n
+    closed = mu * nfs / (1.5 * (np.sin(th) + mu * np.cos(th)))
+    np.testing.assert_allclose(fit.boundary[10:], np.minimum(closed, 150.0), atol=0.03)
+    assert fit.fit_residual_max() < 0.05 * a_fail
+
+
+def test_analytic_file_roundtrip(sheet, robot, tmp_path):
+    fits = [fit_multimodal(sheet, m, a_grid_step=0.1) for m in (1.3, 2.0)]
+    path = tmp_path / "analytic.json"
+    save_analytic_models(path, fits, {"gripper": "test"})
+    models = load_analytic_models(path)
+    assert models.unimodal(robot, 2.0).a_fail == pytest.approx(sheet.unimodal_a_fail(2.0))
+    np.testing.assert_allclose(models.multimodal(robot, 1.3).coeffs, fits[0].coeffs)
+    with pytest.raises(KeyError, match=r"1\.6"):
+        models.entry(1.6)
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match=r"analytic\.json"):
+        load_analytic_models(path)
+
+
+def test_load_angle_convention_and_gradient():
+    theta, _ = load_angle(np.array([[0.0, 0.0, -9.81], [3.0, 0.0, 0.0], [0.0, 0.0, 2.0]]))
+    np.testing.assert_allclose(theta, [0.0, math.pi / 2, math.pi])
+    rng = np.random.default_rng(4)
+    s = rng.normal(0, 10, size=(20, 3))
+    _, grad = load_angle(s)
+    eps = 1e-6
+    for d in range(3):
+        e = np.zeros(3)
+        e[d] = eps
+        fd = (load_angle(s + e)[0] - load_angle(s - e)[0]) / (2 * eps)
+        np.testing.assert_allclose(grad[:, d], fd, atol=1e-7)
+
+
+@pytest.mark.parametrize("kind", ["unimodal", "multimodal"])
+def test_constraint_jacobians_match_finite_differences(
+    robot, sheet, make_trajectory, fd_jacobian, kind
+):
+    n = 10
+    q, qd, qdd = make_trajectory(robot, n, seed=21)
+    if kind == "unimodal":
+        con = UnimodalConstraint(robot, sheet.unimodal_a_fail(1.5))
+    else:
+        con = MultimodalConstraint.from_fit(robot, fit_multimodal(sheet, 1.5, a_grid_step=0.1))
+    out = con.evaluate(q, qd, qdd)
+    s = specific_force(robot, q, qd, qdd)
+    if kind == "unimodal":
+        np.testing.assert_allclose(out.value, np.linalg.norm(s, axis=1))
+    else:
+        theta, _ = load_angle(s)
+        # Rows on both sides of the clamp, none at its kink.
+        assert np.any(theta < con.theta_max_rad)
+        assert np.min(np.abs(theta - con.theta_max_rad)) > 1e-3
+    fd = fd_jacobian(lambda a, b, c: con.values(a, b, c).value, q, qd, qdd)
+    dense = out.dense_jacobian(n)
+    np.testing.assert_allclose(dense, fd, atol=1e-5 * np.abs(fd).max(), rtol=1e-5)
+
+
+def test_multimodal_limit_is_clamped_beyond_fit_range(robot):
+    con = MultimodalConstraint(robot, [10.0, 1.0, 0.0, 0.0, 0.0], theta_max_rad=1.0)
+    p, dp = con.limit(np.array([0.5, 2.0]))
+    np.testing.assert_allclose(p, [10.5, 11.0])
+    np.testing.assert_allclose(dp, [1.0, 0.0])

@@ -1,0 +1,108 @@
+"""The learned constraint: values, start padding, and Jacobians against finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from gompst.constraints.base import TrajectoryConstraint
+from gompst.constraints.learned import LearnedSuctionConstraint, network_inputs, window_index
+from gompst.learn.mlp import SuctionMLP
+from gompst.learn.modelfile import ModelCard, ModelFileError, load_model, save_model
+from gompst.robot.specific_force import specific_force
+
+
+def make_net(h: int, seed: int) -> SuctionMLP:
+    gen = torch.Generator().manual_seed(seed)
+    net = SuctionMLP(h, (16, 16))
+    with torch.no_grad():
+        for p in net.parameters():
+            p.copy_(torch.randn(p.shape, generator=gen) * 0.5)
+    mean = torch.tensor([0.0, 0.0, -9.81] * h + [1.5])
+    std = torch.tensor([4.0, 4.0, 4.0] * h + [0.3])
+    net.set_normalisation(mean, std)
+    return net
+
+
+def test_window_index_padding_rule():
+    idx = window_index(5, 3)
+    assert idx.tolist() == [[0, 0, 0], [0, 0, 1], [0, 1, 2], [1, 2, 3], [2, 3, 4]]
+    assert window_index(4, 1).tolist() == [[0], [1], [2], [3]]
+
+
+@pytest.mark.parametrize("h", [1, 6])
+def test_values_are_network_on_padded_windows(robot, make_trajectory, h):
+    q, qd, qdd = make_trajectory(robot, 9, seed=3)
+    net = make_net(h, seed=h)
+    con = LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=0.5)
+    assert isinstance(con, TrajectoryConstraint)
+    out = con.evaluate(q, qd, qdd)
+    s = specific_force(robot, q, qd, qdd)
+    # Manual windows with explicit s_0 padding, evaluated by the float32 module directly.
+    for t in range(9):
+        win = [s[max(t - h + 1 + j, 0)] for j in range(h)]
+        x = torch.tensor(np.concatenate([*win, [1.5]]), dtype=torch.float32)[None]
+        assert out.value[t] == pytest.approx(float(net(x).detach()[0]), abs=1e-5)
+    assert np.all(out.upper == 0.5)
+    assert out.index.shape == (9, h)
+    np.testing.assert_allclose(con.values(q, qd, qdd).value, out.value, atol=1e-12)
+    if h > 1:
+        # Row 0's whole window is s_0: its dense Jacobian touches waypoint 0 only.
+        dense = out.dense_jacobian(9).reshape(9, 9, 18)
+        assert np.abs(dense[0, 1:]).max() == 0.0
+        assert np.abs(dense[0, 0]).max() > 0.0
+
+
+@pytest.mark.parametrize(("h", "seed"), [(1, 11), (6, 12)])
+def test_dense_jacobian_matches_finite_differences(robot, make_trajectory, fd_jacobian, h, seed):
+    n = 10
+    q, qd, qdd = make_trajectory(robot, n, seed=seed)
+    con = LearnedSuctionConstraint(robot, make_net(h, seed), mass_kg=1.7, d_safe=0.5)
+    out = con.evaluate(q, qd, qdd)
+    dense = out.dense_jacobian(n)
+    fd = fd_jacobian(lambda a, b, c: con.values(a, b, c).value, q, qd, qdd, eps=1e-6)
+    scale = np.abs(fd).max()
+    assert scale > 1e-4, "test trajectory must give a non-trivial gradient"
+    np.testing.assert_allclose(dense, fd, atol=1e-6 * max(scale, 1.0), rtol=1e-4)
+
+
+def test_one_pass_gradient_equals_vmap_jacrev():
+    rng = np.random.default_rng(5)
+    h = 6
+    net = make_net(h, seed=2)
+    con = LearnedSuctionConstraint.__new__(LearnedSuctionConstraint)
+    con.h, con.mass_kg = h, 1.3
+    con._net = net.double().eval()
+    s = rng.normal([0, 0, -9.81], 5.0, size=(20, 3))
+    g, grad = con.value_and_input_gradient(s)
+    x = torch.from_numpy(network_inputs(s, 1.3, h))
+    jac = torch.func.vmap(torch.func.jacrev(lambda v: con._net(v[None])[0]))(x)
+    np.testing.assert_allclose(grad.reshape(20, -1), jac[:, : 3 * h].detach().numpy(), atol=1e-12)
+    np.testing.assert_allclose(g, con._net(x).detach().numpy(), atol=1e-12)
+
+
+def test_bad_arguments(robot, tmp_path):
+    net = make_net(1, 0)
+    with pytest.raises(ValueError, match="d_safe"):
+        LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=1.0)
+    with pytest.raises(ValueError, match="mass_kg"):
+        LearnedSuctionConstraint(robot, net, mass_kg=0.0, d_safe=0.5)
+    card = ModelCard(
+        h=1,
+        t_step_s=0.024,
+        hidden_sizes=(16, 16),
+        normalisation={
+            "mean": net.input_mean.tolist(),
+            "std": net.input_std.tolist(),
+        },
+        training_data_hash="none",
+    )
+    path = tmp_path / "m.pt"
+    save_model(path, net, card)
+    with pytest.raises(ModelFileError, match="t_step_s"):
+        LearnedSuctionConstraint(robot, path, mass_kg=1.5, d_safe=0.5, t_step_s=0.016)
+    con = LearnedSuctionConstraint(robot, load_model(path), 1.5, 0.5, t_step_s=0.024)
+    q = np.tile(robot.home_q, (3, 1))
+    with pytest.raises(ValueError, match="shapes differ"):
+        con.evaluate(q, np.zeros((2, 6)), np.zeros((3, 6)))

@@ -1,0 +1,300 @@
+"""Ingestion: a batch never stops on a bad lift, every corruption is rejected, filter accuracy."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from datasynth import HOME_Q, joint_motion, make_log
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from gompst.config import load_params
+from gompst.data.ingest import (
+    IngestConfig,
+    estimate_derivatives,
+    ingest_directories,
+    summarise,
+    write_interim,
+)
+from gompst.data.rawlog import JOINT_COLUMNS, JOINTS_FILE, META_FILE, PRESSURE_FILE
+from gompst.robot.model import load_robot_from_params
+from gompst.robot.specific_force import specific_force
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot_from_params(load_params())
+
+
+@pytest.fixture(scope="module")
+def template(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("template")
+    return make_log(root, "lift_good", seed=11, t_fail=0.55)
+
+
+CFG = IngestConfig()
+
+
+def test_batch_with_bad_lifts_goes_on(tmp_path: Path, robot):
+    root = tmp_path / "raw"
+    for i in range(4):
+        make_log(root, f"lift_{i}", seed=i, t_fail=None if i % 2 else 0.5)
+    (root / "lift_1" / PRESSURE_FILE).unlink()
+    meta = json.loads((root / "lift_2" / META_FILE).read_text())
+    meta["schema_version"] = 99
+    (root / "lift_2" / META_FILE).write_text(json.dumps(meta))
+    (root / "not_a_lift").mkdir()
+    (root / ".tmp_partial").mkdir()  # hidden: an interrupted atomic write, skipped
+    result = ingest_directories([root], robot, CFG)
+    assert sorted(result.lifts["lift_id"]) == ["lift_0", "lift_3"]
+    assert sorted(result.rejected["lift"]) == ["lift_1", "lift_2", "not_a_lift"]
+    kinds = dict(zip(result.rejected["lift"], result.rejected["kind"], strict=True))
+    assert kinds == {
+        "lift_1": "missing_file",
+        "lift_2": "schema_version",
+        "not_a_lift": "missing_file",
+    }
+    # nothing dropped silently: every sample of an accepted lift is there
+    for lift_id, n in result.lifts[["lift_id", "n_samples"]].itertuples(index=False):
+        assert (result.samples["lift_id"] == lift_id).sum() == n
+    out = tmp_path / "interim"
+    summary = write_interim(result, out, CFG)
+    assert summary["n_accepted"] == 2
+    assert summary["n_rejected"] == 3
+    rejected = pd.read_csv(out / "rejected.csv")
+    assert list(rejected.columns[:3]) == ["lift", "file", "reason"]
+    assert rejected.loc[rejected["lift"] == "lift_1", "file"].item() == PRESSURE_FILE
+    samples = pd.read_parquet(out / "samples.parquet")
+    assert len(samples) == len(result.samples)
+    assert {"t_s", "s_x", "s_y", "s_z", "p_kpa", "qdd_5"} <= set(samples.columns)
+
+
+def test_duplicate_lift_ids_across_roots(tmp_path: Path, robot):
+    make_log(tmp_path / "a", "lift_7", seed=1)
+    make_log(tmp_path / "b", "lift_7", seed=2)
+    result = ingest_directories([tmp_path / "a", tmp_path / "b"], robot, CFG)
+    assert result.n_accepted == 1
+    assert result.rejected["kind"].tolist() == ["lift_id_mismatch"]
+    assert "already ingested" in result.rejected["reason"].item()
+
+
+def test_other_robot_is_rejected(tmp_path: Path, robot):
+    d = make_log(tmp_path / "raw", "lift_1", seed=1)
+    meta = json.loads((d / META_FILE).read_text())
+    meta["robot"] = "ur10"
+    (d / META_FILE).write_text(json.dumps(meta))
+    result = ingest_directories([tmp_path / "raw"], robot, CFG)
+    assert result.n_accepted == 0
+    assert "ur10" in result.rejected["reason"].item()
+
+
+def test_alignment_and_time_base(tmp_path: Path, robot, template: Path):
+    result = ingest_directories([template.parent], robot, CFG)
+    s = result.samples
+    assert np.allclose(np.diff(s["t_s"]), 0.008)
+    assert s["t_s"].iloc[0] == pytest.approx(-0.2)
+    # pressure interpolated on the joint clock stays within the raw samples' hull
+    raw_p = pd.read_csv(template / PRESSURE_FILE)
+    assert s["p_kpa"].min() >= raw_p["p_kpa"].min() - 1e-9
+    assert s["p_kpa"].max() <= raw_p["p_kpa"].max() + 1e-9
+    assert len(result.pressure) == len(raw_p)
+    # before the motion the tool is at rest: s equals R^T(-g), |s| = 9.81
+    rest = s[s["t_s"] < -0.05][["s_x", "s_y", "s_z"]].to_numpy()
+    np.testing.assert_allclose(np.linalg.norm(rest, axis=1), 9.81, atol=1e-6)
+
+
+def test_jittered_recorder_is_resampled(tmp_path: Path, robot, template: Path):
+    d = tmp_path / "raw" / "lift_good"
+    shutil.copytree(template, d)
+    j = pd.read_csv(d / JOINTS_FILE)
+    rng = np.random.default_rng(4)
+    j["timestamp"] = j["timestamp"] + rng.uniform(-5e-4, 5e-4, len(j))
+    j.to_csv(d / JOINTS_FILE, index=False)
+    result = ingest_directories([tmp_path / "raw"], robot, CFG)
+    assert result.n_accepted == 1
+    assert np.allclose(np.diff(result.samples["t_s"]), np.median(np.diff(j["timestamp"])))
+
+
+@pytest.mark.parametrize("source", ["q", "qd"])
+def test_savgol_error_on_smooth_motion(robot, source):
+    """On a smooth jerk-continuous motion, SG differentiation error is far below the signal."""
+    t = np.arange(0.0, 1.5, 0.008)
+    # quintic (minimum-jerk) rest-to-rest motion: continuous acceleration
+    tau = np.clip(t / 1.2, 0, 1)
+    shape = np.array([0.2, 0.6, -0.8, 0.3, 0.1, 0.05])
+    pos = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    vel = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / 1.2
+    acc = (60 * tau - 180 * tau**2 + 120 * tau**3) / 1.2**2
+    q = HOME_Q + pos[:, None] * shape
+    qd = vel[:, None] * shape
+    qdd_true = acc[:, None] * shape
+    cfg = IngestConfig(savgol_window=9, savgol_polyorder=3, diff_source=source)
+    qd_est, qdd_est = estimate_derivatives(q, qd, 0.008, cfg)
+    err = np.sqrt(np.mean((qdd_est - qdd_true) ** 2))
+    assert err < 0.01 * np.sqrt(np.mean(qdd_true**2))
+    np.testing.assert_allclose(qd_est, qd, atol=1e-3)
+    s_est = specific_force(robot, q, qd_est, qdd_est)
+    s_true = specific_force(robot, q, qd, qdd_true)
+    assert np.max(np.linalg.norm(s_est - s_true, axis=1)) < 0.05
+
+
+def test_filter_error_is_measured_against_truth(tmp_path: Path, robot):
+    make_log(tmp_path / "raw", "lift_1", seed=1)
+    result = ingest_directories([tmp_path / "raw"], robot, CFG)
+    summary = summarise(result, CFG)
+    fe = summary["filter_error"]
+    assert fe["n_lifts_with_truth"] == 1
+    # the synthetic motion has acceleration steps at start and end (a cosine blend), so the
+    # peak error is there; the RMS stays a small fraction of the motion's specific force
+    assert fe["s_rms_m_s2_median"] < 0.15 * fe["s_true_motion_rms_m_s2_median"]
+    _, _, qdd = joint_motion(np.arange(-0.2, 1.6, 0.008))
+    assert fe["qdd_true_rms_rad_s2_median"] == pytest.approx(
+        np.sqrt(np.mean(np.sum(qdd**2, axis=1))), rel=1e-6
+    )
+
+
+# ---------------------------------------------------------------- property test: corrupted logs
+
+
+def _rows(path: Path) -> list[str]:
+    return path.read_text().split("\n")
+
+
+def _set(path: Path, row: int, col: str, value: str) -> None:
+    lines = _rows(path)
+    header = lines[0].split(",")
+    fields = lines[row + 1].split(",")
+    fields[header.index(col)] = value
+    lines[row + 1] = ",".join(fields)
+    path.write_text("\n".join(lines))
+
+
+def _n_rows(path: Path) -> int:
+    return len(_rows(path)) - 2  # header + final empty string
+
+
+CORRUPTION_KINDS = (
+    "delete_file",
+    "drop_column",
+    "non_numeric",
+    "nan",
+    "swap_rows",
+    "duplicate_time",
+    "truncate_bytes",
+    "truncate_rows",
+    "pressure_range",
+    "joint_range",
+    "lift_id",
+    "schema_version",
+    "meta_key_missing",
+    "meta_garbage",
+)
+
+
+@st.composite
+def corruption(draw, kind: str):
+    """A function(folder) applying a corruption of family ``kind`` that makes a lift unusable."""
+    which = draw(st.sampled_from([JOINTS_FILE, PRESSURE_FILE]))
+    frac = draw(st.floats(0.0, 1.0))
+    cols = list(JOINT_COLUMNS) if which == JOINTS_FILE else ["timestamp", "p_kpa"]
+    col = draw(st.sampled_from(cols))
+    junk = draw(st.sampled_from(["abc", "1.0.0", "--1", "0x1g", "1,5", "?", "1e", "inf5"]))
+    nan = draw(st.sampled_from(["nan", "NaN", "inf", "-inf", ""]))
+    p_bad = draw(st.one_of(st.floats(-200.0, 0.99), st.floats(172.5, 1e6)))
+    joint = draw(st.integers(0, 5))
+    q_bad = draw(st.floats(6.3, 100.0)) * draw(st.sampled_from([-1.0, 1.0]))
+    qd_bad = draw(st.floats(3.5, 50.0)) * draw(st.sampled_from([-1.0, 1.0]))
+    version = draw(st.integers(-5, 50).filter(lambda v: v != 1))
+    meta_key = draw(
+        st.sampled_from(["lift_id", "source", "mass_kg", "a_max", "j_max", "started_at", "seed"])
+    )
+
+    def apply(d: Path) -> None:
+        path = d / which
+        n = _n_rows(path)
+        row = min(int(frac * n), n - 1)
+        if kind == "delete_file":
+            (d / draw_file).unlink()
+        elif kind == "drop_column":
+            lines = [ln.split(",") for ln in _rows(path)[:-1]]
+            j = lines[0].index(col)
+            path.write_text("\n".join(",".join(f[:j] + f[j + 1 :]) for f in lines) + "\n")
+        elif kind == "non_numeric":
+            _set(path, row, col, junk)
+        elif kind == "nan":
+            _set(path, row, col, nan)
+        elif kind == "swap_rows":
+            lines = _rows(path)
+            a = 1 + min(row, n - 2)
+            lines[a], lines[a + 1] = lines[a + 1], lines[a]
+            path.write_text("\n".join(lines))
+        elif kind == "duplicate_time":
+            r = max(row, 1)
+            prev = _rows(path)[r].split(",")[0]
+            _set(path, r, "timestamp", prev)
+        elif kind == "truncate_bytes":
+            text = path.read_text()
+            cut = max(1, int(frac * (len(text) - 1)))
+            while text[cut - 1] == "\n":
+                cut -= 1
+            path.write_text(text[:cut])
+        elif kind == "truncate_rows":
+            lines = _rows(path)
+            keep = 1 + int(frac * 0.8 * n)  # loses at least 20 % of the rows (> 0.3 s)
+            path.write_text("\n".join(lines[:keep]) + "\n")
+        elif kind == "pressure_range":
+            _set(d / PRESSURE_FILE, row % _n_rows(d / PRESSURE_FILE), "p_kpa", repr(p_bad))
+        elif kind == "joint_range":
+            jp = d / JOINTS_FILE
+            r = row % _n_rows(jp)
+            if frac < 0.5:
+                _set(jp, r, f"actual_q_{joint}", repr(q_bad))
+            else:
+                _set(jp, r, f"actual_qd_{joint}", repr(qd_bad))
+        else:
+            meta = json.loads((d / META_FILE).read_text())
+            if kind == "lift_id":
+                meta["lift_id"] = "lift_other"
+            elif kind == "schema_version":
+                meta["schema_version"] = version
+            elif kind == "meta_key_missing":
+                del meta[meta_key]
+            else:
+                (d / META_FILE).write_text(json.dumps(meta)[: int(frac * 50)] + "}{")
+                return
+            (d / META_FILE).write_text(json.dumps(meta))
+
+    draw_file = draw(st.sampled_from([META_FILE, JOINTS_FILE, PRESSURE_FILE]))
+    return apply
+
+
+@pytest.mark.parametrize("kind", CORRUPTION_KINDS)
+@settings(
+    max_examples=8,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+    derandomize=True,
+)
+@given(data=st.data())
+def test_corrupted_logs_are_never_accepted(template: Path, robot, kind, data):
+    apply = data.draw(corruption(kind))
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        shutil.copytree(template, root / "lift_good")
+        shutil.copytree(template, root / "lift_bad")
+        meta = json.loads((root / "lift_bad" / META_FILE).read_text())
+        meta["lift_id"] = "lift_bad"
+        (root / "lift_bad" / META_FILE).write_text(json.dumps(meta))
+        apply(root / "lift_bad")
+        result = ingest_directories([root], robot, CFG)  # must not raise
+        assert result.lifts["lift_id"].tolist() == ["lift_good"], kind
+        assert result.rejected["lift"].tolist() == ["lift_bad"], kind
+        reason = result.rejected["reason"].item()
+        assert "lift_bad" in reason, reason
+        assert result.rejected["file"].item() in (META_FILE, JOINTS_FILE, PRESSURE_FILE, "lift_bad")

@@ -1,0 +1,192 @@
+"""Labeling: loss detection on noisy traces, windows, split by trajectory, augmentation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from datasynth import P_ATM_KPA, make_log
+
+from gompst.config import load_params
+from gompst.data.augment import AugmentConfig, augment
+from gompst.data.ingest import IngestConfig, ingest_directories
+from gompst.data.label import (
+    LossDetector,
+    detection_accuracy,
+    label_dataset,
+    lift_windows,
+    split_lifts,
+    window_columns,
+)
+from gompst.robot.model import load_robot_from_params
+
+PERIOD = 0.006
+DET = LossDetector()
+
+
+def _trace(rng, t_fail, leak=None):
+    """Sensor-like trace: random hold level, noise, lag; optional failure and transient leak."""
+    t = -0.3 + rng.uniform(0, PERIOD) + PERIOD * np.arange(int(1.8 / PERIOD))
+    hold = rng.uniform(65.0, 85.0)
+    p = np.full_like(t, hold)
+    if leak is not None:  # a transient leak that recovers: partial rise, then back to hold
+        t0, depth, width = leak
+        bump = depth * (P_ATM_KPA - hold) * np.exp(-0.5 * ((t - t0) / width) ** 2)
+        p += bump
+    if t_fail is not None:
+        tau = rng.uniform(0.003, 0.02)
+        after = t >= t_fail
+        p[after] = P_ATM_KPA + (p[after] - P_ATM_KPA) * np.exp(-(t[after] - t_fail) / tau)
+    noise = rng.uniform(0.03, 0.3)
+    p = p + rng.normal(0, noise, t.size)
+    spikes = rng.random(t.size) < 0.01  # rare single-sample glitches of the sensor
+    p[spikes] += rng.choice([-1, 1], spikes.sum()) * rng.uniform(2, 8, spikes.sum())
+    return t, np.round(p, 2)
+
+
+def test_detects_failures_within_two_sampling_periods():
+    rng = np.random.default_rng(1234)
+    errors = []
+    for _ in range(300):
+        t_fail = rng.uniform(0.1, 1.2)
+        t, p = _trace(rng, t_fail)
+        d = DET.detect(t, p)
+        assert d.failed
+        errors.append(d.t_loss_s - t_fail)
+    errors = np.array(errors)
+    assert np.mean(np.abs(errors) <= 2 * PERIOD) >= 0.95
+    assert np.all(errors > -PERIOD)  # never (much) before the rise starts
+
+
+def test_never_labels_a_held_lift_failed():
+    rng = np.random.default_rng(99)
+    for i in range(300):
+        leak = None
+        if i % 2:  # half of them with a deep transient leak (up to 90 % vacuum lost)
+            leak = (rng.uniform(0.1, 1.0), rng.uniform(0.1, 0.9), rng.uniform(0.005, 0.05))
+        t, p = _trace(rng, None, leak)
+        d = DET.detect(t, p)
+        assert d.status == "held", (i, leak)
+        assert np.isnan(d.t_loss_s)
+
+
+def test_no_grasp_and_validation():
+    t = np.arange(-0.2, 1.0, PERIOD)
+    assert DET.detect(t, np.full_like(t, 99.0)).status == "no_grasp"
+    with pytest.raises(ValueError, match="onset_fraction"):
+        LossDetector(onset_fraction=0.7, lost_fraction=0.5)
+    with pytest.raises(ValueError, match="1-D"):
+        DET.detect(t[:2], np.ones(2))
+
+
+def test_windows_labels_and_padding():
+    t = np.arange(-0.1, 1.0, 0.008)
+    s = np.column_stack([np.sin(t), np.cos(t), t])
+    x, y, t_end = lift_windows(t, s, h=6, t_step_s=0.024, t_loss_s=0.5)
+    k = int(np.floor(0.5 / 0.024))
+    assert x.shape == (k + 1, 6, 3)
+    assert y.tolist() == [0] * k + [1]
+    np.testing.assert_allclose(t_end, 0.024 * np.arange(k + 1))
+    assert t_end[-1] <= 0.5 < t_end[-1] + 0.024
+    # newest sample is s(t_end), oldest s(t_end - 5 t_step), before t = 0 padded with s(0)
+    s0 = np.array([np.interp(0.0, t, s[:, a]) for a in range(3)])
+    np.testing.assert_allclose(x[0], np.tile(s0, (6, 1)), atol=1e-12)
+    np.testing.assert_allclose(x[2, :4], np.tile(s0, (4, 1)), atol=1e-12)
+    j = 10
+    for i in range(6):
+        te = t_end[j] - (5 - i) * 0.024
+        np.testing.assert_allclose(x[j, i], [np.interp(te, t, s[:, a]) for a in range(3)])
+    # held lift: windows to the end of the log, all label 0
+    x, y, t_end = lift_windows(t, s, h=1, t_step_s=0.024, t_loss_s=None)
+    assert y.sum() == 0
+    assert t_end[-1] <= t[-1] < t_end[-1] + 0.024
+    # failure before the motion start: no windows
+    assert lift_windows(t, s, 6, 0.024, -0.05)[1].size == 0
+
+
+def test_split_is_by_trajectory_and_seeded():
+    rng = np.random.default_rng(0)
+    lifts = pd.DataFrame(
+        {
+            "lift_id": [f"l{i:03d}" for i in range(200)],
+            "mass_kg": rng.choice([1.3, 1.5, 1.7, 2.0], 200),
+            "failed": rng.random(200) < 0.3,
+        }
+    )
+    a = split_lifts(lifts, 0.8, np.random.default_rng(7))
+    b = split_lifts(lifts.sample(frac=1.0, random_state=3), 0.8, np.random.default_rng(7))
+    assert a == b  # independent of row order
+    assert set(a) == set(lifts["lift_id"])
+    frac = np.mean([v == "train" for v in a.values()])
+    assert 0.75 <= frac <= 0.85
+    for (_, _), g in lifts.groupby(["mass_kg", "failed"]):
+        splits = {a[i] for i in g["lift_id"]}
+        assert splits == {"train", "test"}
+    assert split_lifts(lifts, 0.8, np.random.default_rng(8)) != a
+
+
+def test_augmentation_counts_and_scales():
+    h = 6
+    rng = np.random.default_rng(5)
+    cols = window_columns(h)
+    df = pd.DataFrame(rng.normal(size=(50, 3 * h)), columns=cols)
+    df["label"] = (np.arange(50) % 10 == 0).astype(np.int8)
+    df["lift_id"] = [f"l{i // 10}" for i in range(50)]
+    cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4)
+    out = augment(df, h, cfg, np.random.default_rng(1))
+    n1, n0 = int(df["label"].sum()), int((df["label"] == 0).sum())
+    assert (out["label"] == 1).sum() == 30 * n1
+    assert (out["label"] == 0).sum() == 4 * n0
+    assert (~out["augmented"]).sum() == len(df)
+    pd.testing.assert_frame_equal(
+        out[~out["augmented"]].drop(columns="augmented").reset_index(drop=True), df
+    )
+    for label, lo, hi in ((1, 1.0, 1.05), (0, 0.95, 1.0)):
+        orig = df[df["label"] == label]
+        copies = out[out["augmented"] & (out["label"] == label)]
+        reps = len(copies) // len(orig)
+        ratio = copies[cols].to_numpy() / np.tile(orig[cols].to_numpy(), (reps, 1))
+        # one epsilon per copy: the ratio is constant across the window's columns
+        np.testing.assert_allclose(ratio, ratio[:, :1] * np.ones_like(ratio), rtol=1e-12)
+        assert lo <= ratio.min()
+        assert ratio.max() <= hi
+        assert np.unique(np.round(ratio[:, 0], 12)).size == len(copies)  # all different
+    again = augment(df, h, cfg, np.random.default_rng(1))
+    pd.testing.assert_frame_equal(out, again)
+
+
+def test_label_dataset_end_to_end(tmp_path):
+    robot = load_robot_from_params(load_params())
+    root = tmp_path / "raw"
+    truth = {}
+    for i in range(20):
+        t_fail = 0.3 + 0.04 * i if i % 3 == 0 else None
+        mass = [1.3, 1.5][i % 2]
+        make_log(root, f"lift_{i:02d}", seed=i, t_fail=t_fail, mass_kg=mass)
+        truth[f"lift_{i:02d}"] = t_fail
+    ing = ingest_directories([root], robot, IngestConfig())
+    lifts = ing.lifts
+    cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4)
+    det, tables = label_dataset(
+        ing.samples, ing.pressure, lifts, [1, 6], 0.024, DET, 0.8, cfg, np.random.default_rng(3)
+    )
+    assert set(tables) == {1, 6}
+    acc = detection_accuracy(det, PERIOD, 0.024)
+    assert acc["held_labelled_failed"] == 0
+    assert acc["failures_missed"] == 0
+    assert acc["within_2_pressure_periods"] >= 0.95
+    for h, splits in tables.items():
+        train, test = splits["train"], splits["test"]
+        assert not set(train["lift_id"]) & set(test["lift_id"])
+        assert not test["augmented"].any()
+        assert [c for c in train.columns if c.startswith("s")] == window_columns(h)
+        # exactly one label-1 window per failed lift, at its end
+        for lift_id, g in pd.concat([train[~train["augmented"]], test]).groupby("lift_id"):
+            if truth[lift_id] is None:
+                assert g["label"].sum() == 0
+            else:
+                assert g["label"].sum() == 1
+                assert g.loc[g["label"] == 1, "t_end_s"].item() == g["t_end_s"].max()
+    n6 = len(tables[6]["test"])
+    n1 = len(tables[1]["test"])
+    assert n6 == n1  # same split and windows for every h

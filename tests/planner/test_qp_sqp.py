@@ -1,0 +1,123 @@
+"""QP assembly (DPP, caching, dynamics), warm-start interpolation and the horizon search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gompst.planner.horizon import interpolate_warm_start, ruckig_time_optimal, search_horizon
+from gompst.planner.plan import PlanRequest, plan
+from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure, TransportQP
+
+
+def _limits(robot, dt=0.024):
+    return LinearLimits(robot.q_min, robot.q_max, robot.qd_max, robot.qdd_max, robot.qddd_max, dt)
+
+
+def test_qp_is_dpp_and_cached_by_structure():
+    idx = np.maximum(np.arange(20)[:, None] - 2 + np.arange(3)[None, :], 0)
+    s1 = QPStructure(20, (GroupStructure("g", idx, tuple(range(18))),))
+    s2 = QPStructure(20, (GroupStructure("g", idx.copy(), tuple(range(18))),))
+    s3 = QPStructure(20, (GroupStructure("g", np.minimum(idx + 1, 19), tuple(range(18))),))
+    cache = QPCache()
+    a = cache.get(s1)
+    assert a.problem.is_dpp()
+    assert cache.get(s2) is a  # equal structure → the same compiled problem
+    assert cache.get(s3) is not a  # a different window index is a different structure
+    assert cache.compiles == 2
+
+
+def test_qp_solution_obeys_dynamics_limits_and_tail(robot):
+    qp = TransportQP(QPStructure(32, ()))
+    lim = _limits(robot)
+    q0 = robot.home_q.copy()
+    q1 = q0 + np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.6])
+    qp.set_problem(lim, q0, q1, horizon=28)
+    x_ref = np.zeros((32, 18))
+    qp.set_iterate(x_ref, np.full((32, 18), 1e3), 1.0, [])
+    sol = qp.solve()
+    assert sol.ok, sol.status
+    x = sol.x
+    dt = lim.dt_s
+    q, qd, qdd = x[:, :6], x[:, 6:12], x[:, 12:]
+    np.testing.assert_allclose(q[1:], q[:-1] + qd[:-1] * dt + 0.5 * qdd[:-1] * dt**2, atol=1e-7)
+    np.testing.assert_allclose(qd[1:], qd[:-1] + qdd[:-1] * dt, atol=1e-7)
+    np.testing.assert_allclose(q[28:], np.tile(q1, (4, 1)), atol=1e-7)  # pinned tail
+    np.testing.assert_allclose(x[28:, 6:], 0.0, atol=1e-7)
+    np.testing.assert_allclose(x[0], np.concatenate([q0, np.zeros(12)]), atol=1e-7)
+    assert np.all(np.abs(qd) <= robot.qd_max + 1e-6)
+    assert np.all(np.abs(np.diff(qdd, axis=0)) <= robot.qddd_max * dt + 1e-6)
+    # a horizon too short for the limits is proven infeasible by the QP itself
+    qp.set_problem(lim, q0, q1, horizon=5)
+    qp.set_iterate(x_ref, np.full((32, 18), 1e3), 1.0, [])
+    assert "infeasible" in qp.solve().status
+
+
+def test_interpolate_warm_start_rescales_time():
+    rng = np.random.default_rng(3)
+    n_old, h_old, h_new, n = 40, 30, 20, 32
+    x = np.zeros((n_old, 18))
+    x[: h_old + 1] = rng.normal(size=(h_old + 1, 18))
+    x[h_old + 1 :] = x[h_old]
+    out = interpolate_warm_start(x, h_old, h_new, n)
+    assert out.shape == (n, 18)
+    np.testing.assert_allclose(out[0, :6], x[0, :6])
+    np.testing.assert_allclose(out[h_new, :6], x[h_old, :6])
+    k = h_old / h_new
+    np.testing.assert_allclose(out[0, 6:12], x[0, 6:12] * k)
+    np.testing.assert_allclose(out[0, 12:], x[0, 12:] * k * k)
+    np.testing.assert_allclose(out[h_new:, 6:], 0.0)
+    np.testing.assert_allclose(out[h_new:, :6], np.tile(x[h_old, :6], (n - h_new, 1)))
+
+
+class _Oracle:
+    """A monotone fake SQP: feasible iff H ≥ threshold; linear-infeasible below ``linear``."""
+
+    def __init__(self, threshold, linear):
+        self.threshold, self.linear, self.calls = threshold, linear, []
+
+    def __call__(self, h, warm_x, warm_h):
+        self.calls.append(h)
+        ok = h >= self.threshold
+        status = "feasible" if ok else ("linear_infeasible" if h < self.linear else "infeasible")
+        return type("R", (), {"feasible": ok, "status": status, "x": np.zeros((1, 18))})()
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_search_finds_the_smallest_feasible_horizon(seed):
+    rng = np.random.default_rng(seed)
+    linear = int(rng.integers(5, 60))
+    threshold = linear + int(rng.integers(0, 40))
+    h0 = int(rng.integers(1, 120))
+    oracle = _Oracle(threshold, linear)
+    res = search_horizon(oracle, h0, h_max=400)
+    assert res.horizon == threshold
+    assert len(set(oracle.calls)) == len(oracle.calls)  # never solves the same horizon twice
+    assert all(s == ("feasible" if h >= threshold else s) for h, s in res.tried.items())
+    # bounded work: bracketing is geometric, then bisection
+    assert len(oracle.calls) <= 2 * np.log2(400) + abs(h0 - linear) + 4
+
+
+def test_search_reports_none_when_nothing_fits():
+    oracle = _Oracle(threshold=1000, linear=0)
+    res = search_horizon(oracle, 10, h_max=50)
+    assert res.horizon is None
+    assert max(oracle.calls) == 50
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_jgomp_matches_ruckig_time_optimal_motion(robot, params, qp_cache, seed):
+    """Free space: J-GOMP's motion time is within one t_step of Ruckig's time-optimal motion."""
+    rng = np.random.default_rng(100 + seed)
+    start = robot.home_q + rng.uniform(-1.2, 1.2, 6)
+    goal = robot.home_q + rng.uniform(-1.2, 1.2, 6)
+    res = plan(
+        PlanRequest({"start_q": start, "goal_q": goal}, "jgomp"), robot, params, cache=qp_cache
+    )
+    assert res.feasible, res.reason
+    t_r = ruckig_time_optimal(start, goal, robot.qd_max, robot.qdd_max, robot.qddd_max)
+    dt = res.trajectory.t_step_s
+    assert abs(res.motion_time_s - t_r) <= dt + 1e-9
+    # and H − 1 was tried and proven infeasible: it is the smallest horizon
+    assert res.tried_horizons[res.horizon - 1] != "feasible"
+    assert res.report.feasible

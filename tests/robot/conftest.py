@@ -1,0 +1,19 @@
+"""Shared fixtures for the robot-layer tests: one composed config and one robot model."""
+
+from __future__ import annotations
+
+import pytest
+from omegaconf import OmegaConf
+
+from gompst.config import compose_params
+from gompst.robot.model import RobotModel, load_robot
+
+
+@pytest.fixture(scope="session")
+def params():
+    return OmegaConf.create(compose_params())
+
+
+@pytest.fixture(scope="session")
+def robot(params) -> RobotModel:
+    return load_robot(params.robot, params.gripper)

@@ -1,0 +1,175 @@
+"""coal signed distances robot/gripper/block × box obstacles and their q-gradients."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gompst.robot.collision import Box, CollisionModel
+from gompst.robot.model import BlockSpec
+
+
+@pytest.fixture(scope="module")
+def block():
+    return BlockSpec.steel(1.5, (0.1, 0.1), 7850.0)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return [
+        Box("table", [0.0, 0.0, -0.05], [2.0, 2.0, 0.1]),
+        Box("wall", [0.55, 0.0, 0.15], [0.5, 0.1, 0.3], yaw_rad=0.2),
+    ]
+
+
+@pytest.fixture(scope="module")
+def exact_model(robot, block, scene):
+    return CollisionModel.build(robot, block, scene, broad_phase_m=np.inf)
+
+
+def _fd(model, q, h=1e-6):
+    d0 = model.distances_batch(q)
+    fwd = np.empty(q.shape[:1] + d0.shape[1:] + (6,))
+    bwd = np.empty_like(fwd)
+    for j in range(6):
+        qp, qm = q.copy(), q.copy()
+        qp[:, j] += h
+        qm[:, j] -= h
+        fwd[..., j] = (model.distances_batch(qp) - d0) / h
+        bwd[..., j] = (d0 - model.distances_batch(qm)) / h
+    return 0.5 * (fwd + bwd), np.abs(fwd - bwd).max(axis=-1)
+
+
+@pytest.mark.parametrize("broad_phase", [np.inf, 0.10])
+def test_gradients_match_finite_differences(robot, block, scene, broad_phase):
+    model = CollisionModel.build(robot, block, scene, broad_phase_m=broad_phase)
+    rng = np.random.default_rng(11)
+    q = robot.home_q + rng.uniform(-0.4, 0.4, (60, 6))
+    _d, g = model.distances_and_gradients_batch(q)
+    fd, kink = _fd(model, q)
+    smooth = kink < 1e-5  # away from closest-feature switches
+    assert smooth.mean() > 0.95
+    err = np.abs(fd - g).max(axis=-1)
+    assert np.max(err[smooth]) < 1e-4, np.max(err[smooth])
+    assert np.quantile(err[smooth], 0.95) < 1e-6
+    # Gradients are not trivially zero.
+    assert np.median(np.linalg.norm(g, axis=-1)) > 0.05
+
+
+def test_known_distance_below_and_beside_block(robot, block):
+    q = robot.home_q
+    tool = robot.tool_pose(q)
+    assert tool.rotation[2, 2] == pytest.approx(-1.0, abs=1e-6)
+    bottom = tool.translation[2] - block.size_m[2]
+    gap = 0.05
+    below = Box(
+        "below", [tool.translation[0], tool.translation[1], bottom - gap - 0.05], [0.6, 0.6, 0.1]
+    )
+    model = CollisionModel.build(robot, block, [below], broad_phase_m=np.inf)
+    d = dict(zip(model.pair_names, model.distances(q), strict=True))
+    assert d["block|below"] == pytest.approx(gap, abs=1e-6)
+    # The cups' lip plane is the block's top face: one block height farther.
+    assert d["gripper_cups|below"] == pytest.approx(gap + block.size_m[2], abs=1e-6)
+    # Beside the block, 3 cm from its +x face (block edges are world-aligned at home).
+    side_x = tool.translation[0] + block.size_m[0] / 2 + 0.03
+    beside = Box("beside", [side_x + 0.05, tool.translation[1], bottom + 0.005], [0.1, 0.1, 0.01])
+    model = CollisionModel.build(robot, block, [beside], broad_phase_m=np.inf)
+    d = dict(zip(model.pair_names, model.distances(q), strict=True))
+    assert d["block|beside"] == pytest.approx(0.03, abs=1e-6)
+
+
+def test_penetration_is_negative(robot, block):
+    q = robot.home_q
+    tool = robot.tool_pose(q)
+    bottom = tool.translation[2] - block.size_m[2]
+    depth = 0.008
+    box = Box(
+        "slab", [tool.translation[0], tool.translation[1], bottom + depth - 0.05], [0.6, 0.6, 0.1]
+    )
+    model = CollisionModel.build(robot, block, [box], broad_phase_m=0.1)
+    d, g = model.distances_and_gradients(q)
+    named = dict(zip(model.pair_names, d, strict=True))
+    assert named["block|slab"] == pytest.approx(-depth, abs=1e-6)
+    # Gradient points the way that lifts the block: a small step along it increases d.
+    i = model.pair_names.index("block|slab")
+    step = 1e-4 * g[i] / np.linalg.norm(g[i])
+    assert model.distances(q + step)[i] > named["block|slab"]
+
+
+def test_broad_phase_bounds_are_conservative_and_exact_when_near(robot, block, scene, exact_model):
+    fast = CollisionModel.build(robot, block, scene, broad_phase_m=0.10)
+    assert fast.pair_names == exact_model.pair_names
+    rng = np.random.default_rng(3)
+    q = robot.home_q + rng.uniform(-0.8, 0.8, (80, 6))
+    d_fast = fast.distances_batch(q)
+    d_exact = exact_model.distances_batch(q)
+    assert np.all(d_fast <= d_exact + 1e-9)
+    near = d_fast <= 0.10
+    np.testing.assert_allclose(d_fast[near], d_exact[near], atol=1e-9)
+    assert np.any(~near)  # the broad phase did prune something
+
+
+def test_batch_matches_single_and_shapes(robot, exact_model):
+    rng = np.random.default_rng(8)
+    q = robot.home_q + rng.uniform(-0.3, 0.3, (4, 6))
+    d, g = exact_model.distances_and_gradients_batch(q)
+    assert d.shape == (4, exact_model.n_pairs)
+    assert g.shape == (4, exact_model.n_pairs, 6)
+    d1, g1 = exact_model.distances_and_gradients(q[2])
+    np.testing.assert_allclose(d1, d[2])
+    np.testing.assert_allclose(g1, g[2])
+    np.testing.assert_allclose(exact_model.distances_batch(q), d)
+    # A body on joint j does not depend on later joints.
+    i = exact_model.pair_names.index("upper_arm_link|table")
+    np.testing.assert_array_equal(g[:, i, 2:], 0.0)
+
+
+def test_skipped_pairs_have_reasons(robot, block):
+    far = Box("far", [5.0, 0.0, 0.5], [0.2, 0.2, 0.2])
+    table = Box("table", [0.0, 0.0, -0.05], [2.0, 2.0, 0.1])
+    model = CollisionModel.build(robot, block, [table, far])
+    assert "base_link|table" in model.skipped_pairs
+    assert "fixed" in model.skipped_pairs["base_link|table"]
+    assert not any(name.endswith("|far") for name in model.pair_names)
+    assert "out of reach" in model.skipped_pairs["block|far"]
+    assert "block|table" in model.pair_names
+    no_block = CollisionModel.build(robot, None, [table])
+    assert not any(name.startswith("block|") for name in no_block.pair_names)
+
+
+def test_min_distance_reports_pair(robot, exact_model):
+    value, pair = exact_model.min_distance(robot.home_q)
+    d = exact_model.distances(robot.home_q)
+    assert value == pytest.approx(d.min())
+    assert pair == exact_model.pair_names[int(np.argmin(d))]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"name": "", "center": [0, 0, 0], "size": [1, 1, 1]}, "name"),
+        ({"name": "b", "center": [0, 0], "size": [1, 1, 1]}, "center"),
+        ({"name": "b", "center": [0, 0, 0], "size": [1, -1, 1]}, "size"),
+        ({"name": "b", "center": [0, 0, np.nan], "size": [1, 1, 1]}, "center"),
+        ({"name": "b", "center": [0, 0, 0], "size": [1, 1, 1], "yaw_rad": np.inf}, "yaw"),
+    ],
+)
+def test_box_validation(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Box(**kwargs)
+
+
+def test_build_rejects_duplicate_names_and_bad_q(robot):
+    b = Box("b", [1, 0, 0], [0.1, 0.1, 0.1])
+    with pytest.raises(ValueError, match="unique"):
+        CollisionModel.build(robot, None, [b, b])
+    model = CollisionModel.build(robot, None, [b])
+    with pytest.raises(ValueError, match="shape"):
+        model.distances_batch(np.zeros((3, 5)))
+
+
+def test_box_signed_distance_to_points():
+    box = Box("b", [1.0, 2.0, 0.5], [2.0, 1.0, 1.0], yaw_rad=np.pi / 2)
+    # After a 90° yaw the box spans 1 m in x and 2 m in y.
+    pts = np.array([[1.0, 2.0, 0.5], [2.0, 2.0, 0.5], [1.0, 3.5, 0.5], [1.0, 2.0, 2.0]])
+    np.testing.assert_allclose(box.signed_distance_to_points(pts), [-0.5, 0.5, 0.5, 1.0])

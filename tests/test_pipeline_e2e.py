@@ -1,0 +1,185 @@
+"""The CI end-to-end check: the whole DVC chain at tiny scale, and committed results vs dvc.lock.
+
+``test_tiny_pipeline_runs_end_to_end`` copies the repository's tracked pipeline files (``conf/``,
+``stages/``, ``src/``, ``dvc.yaml``) into a temporary directory, composes ``params.yaml`` with
+``experiment=tiny``, runs ``git init`` + ``dvc init`` + ``dvc repro report`` there and checks
+that every stage ran and that the outputs are sane. It runs in the default suite (it is the CI
+end-to-end check) and skips, naming them, only while stages it needs are not yet in
+``dvc.yaml``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from gompst.config import REPO_ROOT, write_params
+
+# Every stage of the chain; `train` and `select_model` are matrix/foreach stages (`train@...`).
+REQUIRED_STAGES = (
+    "collect",
+    "ingest",
+    "label",
+    "train",
+    "select_model",
+    "analytic",
+    "plan",
+    "plan_grid",
+    "evaluate",
+    "report",
+)
+COPIED = ("conf", "stages", "src", "dvc.yaml")
+TABLE1_COLUMNS = [
+    "method",
+    "h",
+    "d_safe",
+    "mass_kg",
+    "trials",
+    "successes",
+    "success_rate",
+    "motion_time_s",
+    "compute_time_s",
+]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _stages_in(dvc_yaml: Path) -> set[str]:
+    return set((yaml.safe_load(dvc_yaml.read_text()) or {}).get("stages") or {})
+
+
+def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float) -> str:
+    proc = subprocess.run(
+        cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False
+    )
+    if proc.returncode != 0:
+        raise AssertionError(
+            f"{' '.join(cmd)} failed ({proc.returncode})\n--- stdout\n{proc.stdout[-4000:]}"
+            f"\n--- stderr\n{proc.stderr[-8000:]}"
+        )
+    return proc.stdout
+
+
+def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
+    missing = [s for s in REQUIRED_STAGES if s not in _stages_in(REPO_ROOT / "dvc.yaml")]
+    if missing:
+        pytest.skip(f"stages not yet in dvc.yaml: {', '.join(missing)}")
+    work = tmp_path / "repo"
+    work.mkdir()
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
+    for name in COPIED:
+        src = REPO_ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, work / name, ignore=ignore)
+        else:
+            shutil.copy2(src, work / name)
+    write_params(work / "params.yaml", ["experiment=tiny"])
+    bin_dir = str(Path(sys.executable).parent)
+    env = {
+        **os.environ,
+        "PATH": bin_dir + os.pathsep + os.environ.get("PATH", ""),
+        "DVC_NO_ANALYTICS": "1",
+        "MPLBACKEND": "Agg",
+        "GIT_AUTHOR_NAME": "ci",
+        "GIT_AUTHOR_EMAIL": "ci@example.invalid",
+    }
+    dvc = [sys.executable, "-m", "dvc"]
+    _run(["git", "init", "-q"], work, env, 60)
+    _run([*dvc, "init", "-q"], work, env, 120)
+    start = time.perf_counter()
+    # `repro report` runs the chain that the report needs (collect ... report), not side stages
+    # such as the cell calibration figures.
+    _run([*dvc, "repro", "report"], work, env, 900)
+    elapsed = time.perf_counter() - start
+    print(f"tiny dvc repro: {elapsed:.1f} s")  # shown with -s / in the CI log on failure
+
+    # Every stage ran and is recorded in the lock file; nothing is left out of date.
+    lock = yaml.safe_load((work / "dvc.lock").read_text())["stages"]
+    ran = {name.split("@")[0] for name in lock}
+    assert set(REQUIRED_STAGES) <= ran, (
+        f"stages missing from dvc.lock: {set(REQUIRED_STAGES) - ran}"
+    )
+    status = _run([*dvc, "status", "--json", "report"], work, env, 120)
+    assert json.loads(status or "{}") == {}, f"pipeline not up to date after repro: {status}"
+
+    results = work / "results"
+    table = pd.read_csv(results / "table1.csv", keep_default_na=False)
+    assert list(table.columns) == TABLE1_COLUMNS
+    params = yaml.safe_load((work / "params.yaml").read_text())
+    assert sorted(set(table["mass_kg"].astype(float))) == sorted(params["experiment"]["masses_kg"])
+    assert set(table["method"]) == {"jgomp", "gompfit-unimodal", "gompfit-multimodal", "gompst"}
+    trials = pd.to_numeric(table["trials"])
+    successes = pd.to_numeric(table["successes"])
+    assert (successes <= trials).all()
+    assert (successes >= 0).all()
+    rates = pd.to_numeric(table["success_rate"].replace("", None))
+    assert rates.dropna().between(0, 1).all()
+    times = pd.to_numeric(table["motion_time_s"].replace("", None)).dropna()
+    assert len(times) > 0, "no feasible plan at all in the tiny experiment"
+    assert (times > 0.1).all()
+    assert (times < 30).all()
+    # J-GOMP is at least as fast as any suction-constrained method on the same problems.
+    jgomp = pd.to_numeric(table.loc[table["method"] == "jgomp", "motion_time_s"].replace("", None))
+    if jgomp.notna().all():
+        assert (times >= jgomp.min() - 1e-6).all()
+
+    plans = pd.read_csv(work / "data" / "plans" / "table.csv")
+    assert len(plans) > 0
+    for path in plans.loc[plans["feasible"], "trajectory"]:
+        assert (work / path).is_file(), path
+    trial_rows = pd.read_csv(work / "data" / "evaluation" / "trials.csv")
+    executed = trial_rows[trial_rows["trial"] >= 0]
+    per_case = executed.groupby(["plan_id", "mass_kg"]).size()
+    assert (per_case == params["experiment"]["trials"]).all()
+
+    metrics = json.loads((results / "metrics.json").read_text())
+    assert metrics["experiment"] == "tiny"
+    assert metrics["headline"]["h"] == params["planner"]["h"]
+    assert metrics["trials"] == int(trials.sum())
+    for name in ("table1.md", "table1.tex"):
+        text = (results / name).read_text()
+        assert "GOMP-FIT" in text
+        assert "Motion time" in text
+    for name in ("suction_grid.png", "success_vs_time.png", "example_boundary.png"):
+        data = (results / name).read_bytes()
+        assert data[:8] == PNG_MAGIC, name
+        assert len(data) < 300_000, name
+
+
+def _md5(path: Path) -> str:
+    h = hashlib.md5()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def test_committed_results_match_dvc_lock():
+    lock_path = REPO_ROOT / "dvc.lock"
+    if not lock_path.is_file():
+        pytest.skip("dvc.lock does not exist yet (no full `dvc repro` has been committed)")
+    lock = yaml.safe_load(lock_path.read_text()).get("stages", {})
+    checked = 0
+    mismatched = []
+    for stage, entry in lock.items():
+        for out in entry.get("outs", []):
+            path = REPO_ROOT / out["path"]
+            if not out["path"].startswith("results/") or out.get("md5", "").endswith(".dir"):
+                continue
+            if not path.is_file():
+                mismatched.append(f"{stage}: {out['path']} is missing")
+                continue
+            if _md5(path) != out["md5"]:
+                mismatched.append(f"{stage}: {out['path']} differs from dvc.lock")
+            checked += 1
+    assert not mismatched, "committed results do not match dvc.lock:\n" + "\n".join(mismatched)
+    assert checked > 0, "dvc.lock lists no results/ files"
