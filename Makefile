@@ -6,6 +6,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export DVC_NO_ANALYTICS := 1
 export MPLBACKEND := Agg
+# DVC stages run `python ...`: it must be the project's interpreter.
+export PATH := $(abspath $(VENV))/bin:$(PATH)
 
 .PHONY: install reproduce test lint format bench clean-venv
 

@@ -129,11 +129,12 @@ cell:
       - 4250.0
       - 5750.0
     shear_damping_n_s_m: 30.0
-    seal_compression_mm: 0.3
-    peel_leak_mm2_per_mm: 12.0
+    seal_compression_mm: 0.6
+    peel_length_mm: 0.2
+    shear_peel_ratio: 0.25
     peel_time_constant_s: 0.025
-    slip_limit_mm: 1.5
-    slip_leak_mm2_per_mm: 4.0
+    slip_limit_mm: 0.4
+    slip_leak_mm2_per_mm: 1.0
   block:
     placement_offset_mm: 3.0
     yaw_offset_deg: 3.0
@@ -147,16 +148,19 @@ cell:
       - 0.08
     quantum_kpa: 0.01
   outcome:
-    separation_mm: 5.0
+    separation_mm: 10.0
     settle_s: 0.25
+  execute:
+    hold_s: 0.5
   lift:
     height_m: 0.3
     v_max_m_s: 1.5
     hold_s: 0.6
     start_xyz_m:
-    - 0.45
+    - 0.6
     - 0.1
-    - 0.25
+    - 0.1
+    start_raise_m: 0.1
 collect:
   masses_kg:
   - 1.3
@@ -169,7 +173,19 @@ collect:
   - 45
   - 60
   - 90
+  a_max_range:
+  - 1.0
+  - 40.0
+  j_max_range:
+  - 10.0
+  - 4000.0
+  n_a: 12
+  n_j: 12
+  spacing: log
+  passes: 5
+  max_lifts_per_walk: null
   workers: 2
+  seed: 20230601
 ingest:
   schema_version: 1
   joint_rate_hz: 125.0
@@ -199,7 +215,7 @@ label:
     min_vacuum_kpa: 5.0
     lost_fraction: 0.5
     confirm_s: 0.05
-    onset_fraction: 0.2
+    onset_fraction: 0.5
     k_sigma: 8.0
 model:
   architectures:
@@ -250,10 +266,10 @@ problem:
       - 0.1
     obstacle:
       center_xy:
-      - 0.6
+      - 0.65
       - 0.0
       size:
-      - 0.5
+      - 0.6
       - 0.1
       - 0.25
     lift_clearance_m: 0.02

@@ -40,11 +40,12 @@ cup:
     nominal: 5000.0
     range: [4250.0, 5750.0]
   shear_damping_n_s_m: 30.0
-  seal_compression_mm: 0.3     # below this lip compression the lip starts to peel and leak
-  peel_leak_mm2_per_mm: 12.0   # leak area per mm of compression lost below the seal limit
+  seal_compression_mm: 0.6     # seal limit: below this lip compression the interface starts to leak
+  peel_length_mm: 0.2          # leak area grows as exp(lost compression / this) (Persson & Yang 2008)
+  shear_peel_ratio: 0.25       # lip edge lift per unit shear deflection (lip height/diameter ~ 1/4)
   peel_time_constant_s: 0.025  # viscoelastic lip: peel front / reseal time (elastomer, tens of ms)
-  slip_limit_mm: 1.5           # lip sliding past this distance breaks the lip's contact line
-  slip_leak_mm2_per_mm: 4.0    # leak area per mm of slip beyond the slip limit
+  slip_limit_mm: 0.4           # lip sliding past this distance breaks the lip's contact line
+  slip_leak_mm2_per_mm: 1.0    # leak area per mm of slip beyond the slip limit
 
 block:
   placement_offset_mm: 3.0     # grasp offset of the block centre from the gripper axis, per axis, +-
@@ -59,11 +60,15 @@ sensor:                        # Adafruit MPRLS on the manifold
   quantum_kpa: 0.01            # the MPRLS reports hPa with two decimals
 
 outcome:
-  separation_mm: 5.0           # block moved this far from its grasp pose in the gripper: separated
+  separation_mm: 10.0          # block moved 1 cm from its grasp pose in the gripper: the lips are off it
   settle_s: 0.25               # rest at the start of every run (grasp confirmed, pressure steady)
+
+execute:                       # running a planned trajectory (evaluation)
+  hold_s: 0.5                  # hold at the goal so late failures show
 
 lift:                          # the data-collection lift (DESIGN §6 "Lift")
   height_m: 0.30               # vertical straight line
-  v_max_m_s: 1.5               # fixed path-speed limit (a_max, j_max vary)
+  v_max_m_s: 1.5               # path-speed limit, lowered per angle so no joint exceeds 95 % of pi rad/s
   hold_s: 0.6                  # hold at the top so late failures show
-  start_xyz_m: [0.45, 0.10, 0.25]  # tool-frame origin at the start, base frame (in front of the robot)
+  start_xyz_m: [0.60, 0.10, 0.10]  # tool origin at the start (0 deg), base frame: arm extended, ~1 m/s lifts
+  start_raise_m: 0.10          # + this x sin(angle): the forearm clears the table at side grasps

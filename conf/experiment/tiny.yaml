@@ -28,3 +28,11 @@ model:
   patience: 3
   analytic:
     a_grid_step_m_s2: 0.1
+
+# Data collection at CI scale: 2 masses x 2 angles on a 6 x 6 grid, one pass (~40 lifts).
+collect:
+  masses_kg: [1.3, 2.0]
+  grasp_angles_deg: [0, 90]
+  n_a: 6
+  n_j: 6
+  passes: 1

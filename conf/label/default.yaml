@@ -6,14 +6,13 @@ seed: ${seed}                  # split and augmentation Generator
 epsilon: 0.05                  # augmentation: each copy scaled by 1 +- eps, eps ~ U(0, epsilon)
 augment_failure: 30            # failure windows appear 30x in the training split (paper)
 augment_success: 4             # non-failure windows appear 4x (paper)
-# Suction-loss rule on the raw pressure samples (see the label.py docstring). lambda = fraction of
-# the resting vacuum lost, (p - p_hold) / (p_atm - p_hold).
+# Suction-loss rule on the raw pressure samples (see the label.py docstring).
 detector:
   p_atm_kpa: 101.325           # ambient pressure (a lab sets its own)
   baseline_s: 0.1              # p_hold and the noise sigma from the last 0.1 s before the motion
   median_samples: 3            # running median against single-sample spikes
   min_vacuum_kpa: 5.0          # less resting vacuum than this: no grasp, lift skipped
-  lost_fraction: 0.5           # lost = lambda >= 0.5 from some time to the end of the log ...
+  lost_fraction: 0.5           # lost = half the resting vacuum gone from some time to the end ...
   confirm_s: 0.05              # ... for at least 50 ms (irreversible: a held grasp recovers)
-  onset_fraction: 0.2          # the loss time: last upward crossing of lambda = 0.2 before that
+  onset_fraction: 0.5          # loss time: last upward crossing of half the final pressure rise
   k_sigma: 8.0                 # ... but never below 8 sigma of the sensor noise

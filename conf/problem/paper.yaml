@@ -10,8 +10,8 @@ generate:
     center: [0.35, 0.0, -0.05]
     size: [1.5, 2.0, 0.1]
   obstacle:                       # wall between pick and place, across the swing arc
-    center_xy: [0.6, 0.0]
-    size: [0.5, 0.1, 0.25]        # x extent, thickness (y), height
+    center_xy: [0.65, 0.0]
+    size: [0.6, 0.1, 0.25]        # x extent, thickness (y), height
   lift_clearance_m: 0.02          # block bottom above the table at start and goal (tallest block)
   clearance_margin_m: 0.01        # every (arm|gripper|block) x obstacle distance at start/goal
   via_clearance_m: 0.05           # block bottom above the obstacle top at the Ruckig via point

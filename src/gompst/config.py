@@ -20,9 +20,7 @@ class ConfigError(ValueError):
     """A configuration value is missing or has the wrong type or range; names the key."""
 
 
-def compose_params(
-    overrides: Sequence[str] = (), config_dir: Path | None = None
-) -> dict[str, Any]:
+def compose_params(overrides: Sequence[str] = (), config_dir: Path | None = None) -> dict[str, Any]:
     """Compose ``conf/config.yaml`` with Hydra overrides into a plain resolved dict."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra

@@ -99,7 +99,7 @@ def oracle_threshold(mass_kg: float, angle_deg: float) -> float:
     return 400.0 / mass_kg * (1.0 - 0.5 * angle_deg / 90.0)
 
 
-def oracle_lift(mass, angle, a_max, j_max, seed, log_dir: Path):
+def oracle_lift(mass, angle, a_max, j_max, seed, raw_root: Path):
     """A picklable stand-in for the cell's lift: writes a synthetic raw log whose pressure fails
     exactly when the oracle says so, then judges it from the logged pressure like collect does."""
     from gompst.data.collect import judge_log
@@ -108,8 +108,16 @@ def oracle_lift(mass, angle, a_max, j_max, seed, log_dir: Path):
 
     fails = a_max * np.sqrt(j_max) > oracle_threshold(mass, angle)
     t_fail = 0.4 if fails else None
+    log_dir = raw_root / f"m{mass:.3f}_a{angle:05.1f}_am{a_max:.3f}_jm{j_max:.2f}_s{seed}"
     make_log(
-        log_dir.parent, log_dir.name, seed=seed % 100_000, t_fail=t_fail, mass_kg=mass, angle=angle
+        raw_root,
+        log_dir.name,
+        seed=seed % 100_000,
+        t_fail=t_fail,
+        mass_kg=mass,
+        angle=angle,
+        a_max=a_max,
+        j_max=j_max,
     )
 
     class _Result:

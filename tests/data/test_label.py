@@ -34,7 +34,7 @@ def _trace(rng, t_fail, leak=None):
         bump = depth * (P_ATM_KPA - hold) * np.exp(-0.5 * ((t - t0) / width) ** 2)
         p += bump
     if t_fail is not None:
-        tau = rng.uniform(0.003, 0.02)
+        tau = rng.uniform(0.003, 0.012)  # venting time constant of the open cups
         after = t >= t_fail
         p[after] = P_ATM_KPA + (p[after] - P_ATM_KPA) * np.exp(-(t[after] - t_fail) / tau)
     noise = rng.uniform(0.03, 0.3)
@@ -74,7 +74,7 @@ def test_no_grasp_and_validation():
     t = np.arange(-0.2, 1.0, PERIOD)
     assert DET.detect(t, np.full_like(t, 99.0)).status == "no_grasp"
     with pytest.raises(ValueError, match="onset_fraction"):
-        LossDetector(onset_fraction=0.7, lost_fraction=0.5)
+        LossDetector(onset_fraction=1.2)
     with pytest.raises(ValueError, match="1-D"):
         DET.detect(t[:2], np.ones(2))
 

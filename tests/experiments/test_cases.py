@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
@@ -193,3 +195,37 @@ def test_failed_plan_is_a_row_not_a_crash(paper, tmp_path):
     assert (table["status"] == "error").all()
     assert not table["feasible"].any()
     assert table["reason"].str.contains("nowhere").all()
+
+
+def test_one_jgomp_case_plans_and_executes(paper, tmp_path):
+    """Real planner and cell on one case: the table rows are consistent and seeded."""
+    from gompst.experiments.evaluate import TRIAL_COLUMNS, evaluate_all, evaluation_tasks
+    from gompst.experiments.planning import plan_all
+    from gompst.planner.trajectory import Trajectory
+
+    cfg = _cfg(
+        paper,
+        experiment__problems=["transport_0.8m"],
+        experiment__masses_kg=[1.5],
+        experiment__baselines=["jgomp"],
+        experiment__gompst_variants=[],
+    )
+    if not problem_path(cfg, "transport_0.8m").is_file():
+        pytest.skip("problem files not generated yet")
+    cases = build_cases(cfg)
+    jgomp = [p for p in cases.table_plans if p.variant.method == "jgomp"]
+    plans = plan_all(jgomp, cfg, tmp_path, tmp_path, 1.5, workers=1)
+    row = plans.iloc[0]
+    assert row["status"] == "feasible", row["reason"]
+    traj = Trajectory.load(row["trajectory"])
+    assert traj.metadata["plan_id"] == row["plan_id"]
+    assert math.isclose(row["motion_time_s"], traj.motion_time_s)
+    evals = [e for e in cases.evaluations if e.variant.method == "jgomp"]
+    tasks = evaluation_tasks(evals, plans)
+    first = evaluate_all(tasks, cfg, trials=2, base_seed=11, workers=1)
+    again = evaluate_all(tasks, cfg, trials=2, base_seed=11, workers=1)
+    assert tuple(first.columns) == TRIAL_COLUMNS
+    assert list(first["trial"]) == [0, 1]
+    assert set(first["outcome"]) <= {"held", "dropped", "collision", "torque_saturation"}
+    assert (first["success"] == (first["outcome"] == "held")).all()
+    pd.testing.assert_frame_equal(first, again)

@@ -22,7 +22,6 @@ from gompst.experiments.problems import (
     problem_from_dict,
     save_problem,
 )
-from gompst.robot.collision import CollisionModel
 from gompst.robot.model import load_robot
 
 SEPARATIONS = {"transport_0.8m": 0.8, "transport_0.9m": 0.9, "transport_1.0m": 1.0}
@@ -109,11 +108,9 @@ def test_round_trip(tmp_path, problems):
     path = tmp_path / "p.yaml"
     save_problem(problems[1], path)
     again = load_problem(path)
-    assert again == problems[1] or (
-        again.name == problems[1].name
-        and np.array_equal(again.start_q, problems[1].start_q)
-        and np.array_equal(again.goal.q, problems[1].goal.q)
-    )
+    assert again == problems[1]
+    assert again != problems[0]
+    assert hash(again) == hash(problems[1])
     assert again.metadata == problems[1].metadata
     assert again.block(1.5).size_m[2] == pytest.approx(1.5 / (7850 * 0.01))
 
@@ -195,7 +192,7 @@ def test_malformed_files_name_file_and_field(tmp_path, robot, valid_raw, keys, v
 def test_pose_goal_fields_validated(tmp_path, valid_raw):
     raw = copy.deepcopy(valid_raw)
     raw["goal"] = {"type": "pose", "position": [0.4, 0.0], "rpy": [0, 0, 0]}
-    with pytest.raises(ProblemFileError, match="goal.position"):
+    with pytest.raises(ProblemFileError, match=r"goal\.position"):
         problem_from_dict(raw, tmp_path / "x.yaml")
     raw["goal"] = {
         "type": "pose",
@@ -203,7 +200,7 @@ def test_pose_goal_fields_validated(tmp_path, valid_raw):
         "rpy": [0, 0, 0],
         "free_axis_rotation": "yes",
     }
-    with pytest.raises(ProblemFileError, match="goal.free_axis_rotation"):
+    with pytest.raises(ProblemFileError, match=r"goal\.free_axis_rotation"):
         problem_from_dict(raw, tmp_path / "x.yaml")
 
 
@@ -217,3 +214,18 @@ def test_missing_and_unparsable_files(tmp_path: Path):
     bad.write_text("- a list\n")
     with pytest.raises(ProblemFileError, match="top level"):
         load_problem(bad)
+
+
+def test_problems_stage_draws_png(tmp_path, robot, problems):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "stage_problems", REPO_ROOT / "stages/problems.py"
+    )
+    stage = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(stage)
+    out = tmp_path / "problems.png"
+    stage.draw_problems(robot, problems, out)
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert 10_000 < len(data) < 300_000

@@ -133,6 +133,10 @@ def test_skipped_pairs_have_reasons(robot, block):
     assert not any(name.endswith("|far") for name in model.pair_names)
     assert "out of reach" in model.skipped_pairs["block|far"]
     assert "block|table" in model.pair_names
+    only_far = CollisionModel.build(robot, block, [far])
+    assert only_far.n_pairs == 0
+    assert only_far.distances_and_gradients_batch(np.zeros((2, 6)))[1].shape == (2, 0, 6)
+    assert only_far.min_distance(robot.home_q) == (float("inf"), "")
     no_block = CollisionModel.build(robot, None, [table])
     assert not any(name.startswith("block|") for name in no_block.pair_names)
 

@@ -65,7 +65,7 @@ def test_recovers_random_fk_poses_from_home_with_restarts(robot):
 def test_out_of_reach_pose_fails_clearly(robot):
     target = pin.SE3(np.eye(3), np.array([2.5, 0.0, 0.4]))
     result = solve_ik(robot, target, robot.home_q, restarts=3)
-    assert result.status in (IKStatus.UNREACHABLE, IKStatus.JOINT_LIMITS)
+    assert result.status is IKStatus.UNREACHABLE
     assert not result.ok
     assert result.position_error_m > 1.0  # the UR5 reaches ~0.85 m (+ tool)
     assert robot.within_position_limits(result.q)

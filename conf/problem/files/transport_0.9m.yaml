@@ -13,8 +13,8 @@ obstacles:
   size: [1.5, 2.0, 0.1]
   yaw_rad: 0.0
 - name: obstacle
-  center: [0.6, 0.0, 0.125]
-  size: [0.5, 0.1, 0.25]
+  center: [0.65, 0.0, 0.125]
+  size: [0.6, 0.1, 0.25]
   yaw_rad: 0.0
 object:
   footprint_m: [0.1, 0.1]

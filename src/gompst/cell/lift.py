@@ -1,6 +1,7 @@
 """The data-collection lift: a vertical straight line at a grasp angle, timed by Ruckig.
 
-The tool starts at ``cell.lift.start_xyz_m`` (robot base frame) with its suction normal (tool z)
+The tool starts at ``cell.lift.start_xyz_m`` (robot base frame; raised by ``start_raise_m ×
+sin θ`` so the forearm stays clear of the table at side grasps) with its suction normal (tool z)
 at ``grasp_angle_deg`` from gravity: 0° top-down (z = −Z_world), 90° horizontal, pointing away
 from the robot (+X_world): ``z = (sin θ, 0, −cos θ)``. The path is ``height_m`` straight up.
 Ruckig times one DoF along the path length (``a_max``, ``j_max`` as requested, ``v_max_m_s``
@@ -191,7 +192,7 @@ class LiftRunner:
             return self._paths[key]
         geo = self.cell.lift
         rot = grasp_rotation(key)
-        start = np.asarray(geo.start_xyz_m, dtype=float)
+        start = geo.start(key)
         n = int(np.ceil(geo.height_m / IK_SPACING_M)) + 1
         s_grid = np.linspace(0.0, geo.height_m, n)
         qs = np.empty((n, 6))
@@ -214,11 +215,22 @@ class LiftRunner:
         self._paths[key] = spline
         return spline
 
+    def path_speed_limit(self, angle_deg: float) -> float:
+        """Path speed (m/s): ``v_max_m_s``, lowered so that no joint exceeds 95 % of its speed
+        limit anywhere on the path (|q̇_j| = |q_j'(s)| ṡ)."""
+        path = self.joint_path(angle_deg)
+        s = np.linspace(0.0, self.cell.lift.height_m, 121)
+        slope = np.max(np.abs(path(s, 1)), axis=0)  # (6,) rad per m
+        with np.errstate(divide="ignore"):
+            joint_limited = np.where(slope > 0, 0.95 * self.robot.qd_max / slope, np.inf)
+        return float(min(self.cell.lift.v_max_m_s, joint_limited.min()))
+
     def setpoints(self, request: LiftRequest) -> Setpoints:
         geo = self.cell.lift
         period = self.cell.command_period_s
-        s, sd, sdd = ruckig_profile(geo.height_m, geo.v_max_m_s, request.a_max, request.j_max, period)
         path = self.joint_path(request.grasp_angle_deg)
+        v_max = self.path_speed_limit(request.grasp_angle_deg)
+        s, sd, sdd = ruckig_profile(geo.height_m, v_max, request.a_max, request.j_max, period)
         q = path(s)
         dq = path(s, 1)
         ddq = path(s, 2)

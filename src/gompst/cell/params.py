@@ -57,7 +57,8 @@ class TrialPhysics:
     shear_stiffness_n_m: float
     shear_damping_n_s_m: float
     seal_compression_m: float
-    peel_leak_m2_per_m: float
+    peel_length_m: float
+    shear_peel_ratio: float
     peel_time_constant_s: float
     slip_limit_m: float
     slip_leak_m2_per_m: float
@@ -80,6 +81,13 @@ class LiftGeometry:
     v_max_m_s: float
     hold_s: float
     start_xyz_m: tuple[float, float, float]
+    start_raise_m: float  # start height added at 90° (× sin θ): keeps the forearm off the table
+
+    def start(self, angle_deg: float) -> np.ndarray:
+        """(3,) tool-origin start position (base frame, m) of a lift at ``angle_deg``."""
+        xyz = np.asarray(self.start_xyz_m, dtype=float).copy()
+        xyz[2] += self.start_raise_m * float(np.sin(np.deg2rad(angle_deg)))
+        return xyz
 
 
 def _num(cfg: Any, key: str, positive: bool = True, allow_zero: bool = False) -> float:
@@ -144,7 +152,8 @@ class CellParams:
     shear_stiffness_n_m: Randomised
     shear_damping_n_s_m: float
     seal_compression_mm: float
-    peel_leak_mm2_per_mm: float
+    peel_length_mm: float
+    shear_peel_ratio: float
     peel_time_constant_s: float
     slip_limit_mm: float
     slip_leak_mm2_per_mm: float
@@ -156,6 +165,7 @@ class CellParams:
     sensor_quantum_kpa: float
     separation_mm: float
     settle_s: float
+    execute_hold_s: float
     lift: LiftGeometry
 
     @classmethod
@@ -202,7 +212,8 @@ class CellParams:
             shear_stiffness_n_m=_randomised(cfg, "cup.shear_stiffness_n_m"),
             shear_damping_n_s_m=_num(cfg, "cup.shear_damping_n_s_m", allow_zero=True),
             seal_compression_mm=seal,
-            peel_leak_mm2_per_mm=_num(cfg, "cup.peel_leak_mm2_per_mm"),
+            peel_length_mm=_num(cfg, "cup.peel_length_mm"),
+            shear_peel_ratio=_num(cfg, "cup.shear_peel_ratio", allow_zero=True),
             peel_time_constant_s=_num(cfg, "cup.peel_time_constant_s"),
             slip_limit_mm=_num(cfg, "cup.slip_limit_mm"),
             slip_leak_mm2_per_mm=_num(cfg, "cup.slip_leak_mm2_per_mm"),
@@ -214,15 +225,19 @@ class CellParams:
             sensor_quantum_kpa=_num(cfg, "sensor.quantum_kpa"),
             separation_mm=_num(cfg, "outcome.separation_mm"),
             settle_s=_num(cfg, "outcome.settle_s"),
+            execute_hold_s=_num(cfg, "execute.hold_s", allow_zero=True),
             lift=LiftGeometry(
                 height_m=_num(cfg, "lift.height_m"),
                 v_max_m_s=_num(cfg, "lift.v_max_m_s"),
                 hold_s=_num(cfg, "lift.hold_s", allow_zero=True),
                 start_xyz_m=tuple(float(v) for v in start),  # type: ignore[arg-type]
+                start_raise_m=_num(cfg, "lift.start_raise_m", allow_zero=True),
             ),
         )
 
-    def _physics(self, draw: dict[str, float], offset: tuple[float, float], yaw: float, phase: float):
+    def _physics(
+        self, draw: dict[str, float], offset: tuple[float, float], yaw: float, phase: float
+    ):
         kpa, mm, mm2 = 1e3, 1e-3, 1e-6
         omega = self.natural_frequency_rad_s
         return TrialPhysics(
@@ -248,7 +263,8 @@ class CellParams:
             shear_stiffness_n_m=draw["shear_stiffness_n_m"],
             shear_damping_n_s_m=self.shear_damping_n_s_m,
             seal_compression_m=self.seal_compression_mm * mm,
-            peel_leak_m2_per_m=self.peel_leak_mm2_per_mm * mm2 / mm,
+            peel_length_m=self.peel_length_mm * mm,
+            shear_peel_ratio=self.shear_peel_ratio,
             peel_time_constant_s=self.peel_time_constant_s,
             slip_limit_m=self.slip_limit_mm * mm,
             slip_leak_m2_per_m=self.slip_leak_mm2_per_mm * mm2 / mm,

@@ -13,10 +13,13 @@ Per cup ``i`` (arrays have a leading axis of 4):
   deflection ``e = δ_t − s_i`` (``s_i`` the accumulated slip, m); ``|f_t| ≤ μ N_i``; beyond it
   the lip slides and ``s_i`` moves so that ``|k_s e| = μ N_i``.
 * **Seal.** Leak area ``A_i = A_0 + P_i + k_slip·max(0, |s_i| − s_lim)`` (capped; fully open
-  when the lip leaves the face): the lip peels when its compression falls below the seal limit
-  (axial stretch past the limit), the peel area ``P_i`` following ``k_peel·max(0, u_seal − u_i)``
-  with the lip's viscoelastic time constant (a peel front needs time to run round the lip, and
-  the lip needs time to reseal); the contact line breaks after sliding past the slip limit.
+  when the lip leaves the face). Below the seal limit ``u_seal`` (axial stretch past the limit)
+  the interface leak grows exponentially as the lip unloads — rubber-seal leakage falls
+  exponentially with contact pressure (Persson & Yang 2008) — so the peel area ``P_i`` tends to
+  ``A_0 (exp((u_seal − u_i)/ℓ) − 1)`` with the lip's viscoelastic time constant (the lip needs
+  time to lift and to reseal). Shear deflection ``e`` tilts the lip and lifts its trailing
+  edge by ``κ |e|``, which counts as lost compression for the leak (not for friction); the
+  contact line breaks after sliding past the slip limit.
 * **Pneumatics.** Isothermal volumes (cups ``V_c``, manifold ``V_m``); flows in m³/s at standard
   (atmospheric) conditions: orifice inflow through ``A_i`` (regularised at Δp → 0), laminar tube
   ``G (p_i − p_m)`` to the manifold, and a vacuum generator with a linear flow curve
@@ -202,12 +205,18 @@ class SuctionModel:
         if sliding.any():
             scale = np.where(sliding, limit / np.maximum(mag, 1e-12), 1.0)
             ft *= scale[:, None]
-            state.slip = np.where(sliding[:, None], delta[:, :2] + ft / ph.shear_stiffness_n_m, state.slip)
+            state.slip = np.where(
+                sliding[:, None], delta[:, :2] + ft / ph.shear_stiffness_n_m, state.slip
+            )
         f_tool = np.empty((4, 3))
         f_tool[:, :2] = ft
         f_tool[:, 2] = n - (self.p_atm - state.p_cup) * self.area
         slip_mag = np.sqrt(np.einsum("ij,ij->i", state.slip, state.slip))
-        target = ph.peel_leak_m2_per_m * np.maximum(ph.seal_compression_m - comp, 0.0)
+        e_t = delta[:, :2] - state.slip
+        lift = ph.shear_peel_ratio * np.sqrt(np.einsum("ij,ij->i", e_t, e_t))
+        target = ph.base_leak_m2 * np.expm1(
+            np.minimum(np.maximum(ph.seal_compression_m - comp + lift, 0.0) / ph.peel_length_m, 12.0)
+        )
         if dt != self._peel_dt:
             self._peel_alpha = 1.0 - np.exp(-dt / ph.peel_time_constant_s)
             self._peel_dt = dt

@@ -21,7 +21,8 @@ The search decides failure **from the logged pressure** (the :class:`~gompst.dat
 recorded next to it for diagnostics. Every lift writes one raw-log folder. Walks are independent
 and fan out over ``workers`` processes (spawn context); each lift's seed derives from the config
 seed and the lift's (mass, angle, pass, step) indices through ``numpy.random.SeedSequence``, so
-the results do not depend on the number of workers or their scheduling.
+the results do not depend on the number of workers or their scheduling. Lift folders are named
+by the cell (``LiftRequest.lift_id``: mass, angle, limits and seed).
 """
 
 from __future__ import annotations
@@ -196,11 +197,6 @@ def lift_seed(seed: int, mass_idx: int, angle_idx: int, pass_index: int, step: i
     return int(ss.generate_state(1, dtype=np.uint32)[0])
 
 
-def lift_id(mass_kg: float, angle_deg: float, pass_index: int, step: int) -> str:
-    """Folder name of one lift, e.g. ``m1.50_g30_p2_017``."""
-    return f"m{mass_kg:.2f}_g{angle_deg:g}_p{pass_index}_{step:03d}"
-
-
 @dataclass(frozen=True)
 class WalkTask:
     """One walk: the (mass, angle, pass) and everything a worker process needs (picklable)."""
@@ -215,10 +211,12 @@ class WalkTask:
 
 @dataclass(frozen=True)
 class LiftOutcome:
-    """What a lift function reports: pressure-detected ``failed``/``status``/``t_loss_s``
-    (from the motion start) and the cell's truth (``truth_failed``, ``truth_t_fail_s``,
-    ``peak_specific_force``; None/nan on hardware)."""
+    """What a lift function reports: the raw-log folder name ``lift_id``, the pressure-detected
+    ``failed``/``status``/``t_loss_s`` (from the motion start) and the cell's truth
+    (``truth_failed``, ``truth_t_fail_s`` from the motion start, ``peak_specific_force``;
+    None/nan on hardware)."""
 
+    lift_id: str
     failed: bool
     status: str
     t_loss_s: float
@@ -227,12 +225,14 @@ class LiftOutcome:
     peak_specific_force: float = math.nan
 
 
+#: ``(mass_kg, grasp_angle_deg, a_max, j_max, seed, raw_root) -> LiftOutcome``
 LiftFunction = Callable[[float, float, float, float, int, Path], LiftOutcome]
 
 
 def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[str, Any]]:
-    """Run one walk; ``lift_fn(mass, angle, a_max, j_max, seed, log_dir)`` defaults to the
-    virtual cell (:func:`cell_lift_function`). Returns one row per lift (``LIFT_TABLE_COLUMNS``)."""
+    """Run one walk; ``lift_fn(mass, angle, a_max, j_max, seed, raw_root)`` runs one lift, writes
+    its raw-log folder under ``raw_root`` and judges it; it defaults to the virtual cell
+    (:func:`cell_lift_function`). Returns one row per lift (``LIFT_TABLE_COLUMNS``)."""
     cfg = task.config
     mass = cfg.masses_kg[task.mass_idx]
     angle = cfg.grasp_angles_deg[task.angle_idx]
@@ -244,12 +244,11 @@ def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[s
 
     def outcome(i: int, k: int, step: int) -> bool | None:
         seed = lift_seed(cfg.seed, task.mass_idx, task.angle_idx, task.pass_index, step)
-        lid = lift_id(mass, angle, task.pass_index, step)
         started = time.perf_counter()
-        res = lift_fn(mass, angle, float(a_lv[i]), float(j_lv[k]), seed, Path(task.raw_root) / lid)
+        res = lift_fn(mass, angle, float(a_lv[i]), float(j_lv[k]), seed, Path(task.raw_root))
         rows.append(
             {
-                "lift_id": lid,
+                "lift_id": res.lift_id,
                 "mass_kg": mass,
                 "grasp_angle_deg": angle,
                 "pass_index": task.pass_index,
@@ -270,7 +269,7 @@ def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[s
             }
         )
         if res.status not in ("held", "failed"):
-            log.error("lift %s unusable (%s): ending its walk", lid, res.status)
+            log.error("lift %s unusable (%s): ending its walk", res.lift_id, res.status)
             return None
         return res.failed
 
@@ -281,33 +280,35 @@ def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[s
 
 
 def cell_lift_function(params: dict[str, Any]) -> LiftFunction:
-    """A :data:`LiftFunction` running lifts in the virtual cell (``gompst.cell.lift.run_lift``)
-    and judging them from the logged pressure with the ``label.detector`` rule."""
+    """A :data:`LiftFunction` running lifts in the virtual cell (one
+    :class:`gompst.cell.lift.LiftRunner`, which caches the scene and IK path of a walk's mass and
+    angle) and judging them from the logged pressure with the ``label.detector`` rule."""
     from omegaconf import OmegaConf
 
-    from gompst.cell.lift import LiftRequest, run_lift
-    from gompst.cell.params import CellParams
+    from gompst.cell.lift import LiftRequest, LiftRunner
     from gompst.data.label import LossDetector
     from gompst.data.rawlog import LogFormatError, read_raw_log
     from gompst.robot.model import load_robot_from_params
 
     cfg = OmegaConf.create(params)
     robot = load_robot_from_params(cfg)
-    cell_params = CellParams.from_config(cfg.cell)
+    runner = LiftRunner.from_params(robot, cfg)
     detector = LossDetector.from_config(cfg.label.detector)
 
-    def lift(mass, angle, a_max, j_max, seed, log_dir: Path) -> LiftOutcome:
+    def lift(mass, angle, a_max, j_max, seed, raw_root: Path) -> LiftOutcome:
         request = LiftRequest(
             mass_kg=mass, grasp_angle_deg=angle, a_max=a_max, j_max=j_max, seed=seed
         )
-        result = run_lift(request, robot, cell_params, log_dir=log_dir)
-        return judge_log(log_dir, detector, result, read_raw_log, LogFormatError)
+        result = runner.run(request, log_dir=raw_root)
+        return judge_log(Path(result.log_dir), detector, result, read_raw_log, LogFormatError)
 
     return lift
 
 
 def judge_log(log_dir: Path, detector: Any, result: Any, reader: Any, error: type) -> LiftOutcome:
-    """Decide a lift from its raw log's pressure (as on hardware); attach the cell's truth."""
+    """Decide a lift from its raw log's pressure (as on hardware); attach the cell's truth
+    (``result.failed``, ``result.t_fail_s`` on the log clock, ``result.peak_specific_force``)."""
+    log_dir = Path(log_dir)
     truth_failed = getattr(result, "failed", None)
     t_fail = getattr(result, "t_fail_s", None)
     peak = getattr(result, "peak_specific_force", None)
@@ -315,10 +316,11 @@ def judge_log(log_dir: Path, detector: Any, result: Any, reader: Any, error: typ
         raw = reader(log_dir)
     except error as err:
         log.error("lift log %s is invalid: %s", log_dir, err)
-        return LiftOutcome(False, "invalid_log", math.nan, truth_failed)
+        return LiftOutcome(log_dir.name, False, "invalid_log", math.nan, truth_failed)
     t0 = raw.t_motion_start_s
     d = detector.detect(raw.t_pressure_s - t0, raw.p_kpa)
     return LiftOutcome(
+        lift_id=log_dir.name,
         failed=d.failed,
         status=d.status,
         t_loss_s=d.t_loss_s,

@@ -9,12 +9,15 @@ lift; absolute pressure ``p`` [kPa], time ``t`` [s] from the motion start):
    (the grasp is confirmed and the pressure steady there) — or the first ``baseline_s`` of the log
    when it has no pre-motion part; the sensor noise ``σ`` is 1.4826·MAD of those samples. The
    vacuum at rest is ``V0 = p_atm − p_hold``; a log with ``V0 < min_vacuum_kpa`` had no grasp.
-3. The *loss fraction* ``λ(t) = (p(t) − p_hold) / V0`` is 0 while holding and 1 at atmosphere.
-   Suction is **lost** when ``λ`` ends the log in a run of samples with ``λ ≥ lost_fraction``
-   lasting at least ``confirm_s`` (irreversible: a held grasp always ends at its holding vacuum,
-   so a transient leak that recovers is never a failure, whatever its depth).
-4. The loss time is the last upward crossing of ``λ = onset_fraction`` before that run, linearly
-   interpolated between samples, where the threshold is raised to at least ``k_sigma·σ/V0`` so
+3. Suction is **lost** when the log ends in a run of samples, lasting at least ``confirm_s``,
+   that have each lost at least ``lost_fraction`` of ``V0`` (``p − p_hold ≥ lost_fraction·V0``).
+   It is irreversible: a held grasp always ends at its holding vacuum, so a transient leak that
+   recovers is never a failure, whatever its depth.
+4. The final lost level ``p_end`` is the median of the last ``confirm_s``; the rise fraction
+   ``λ(t) = (p(t) − p_hold) / (p_end − p_hold)`` is 0 while holding and 1 once the suction is
+   gone (the ejector keeps pulling through the open cups, so ``p_end`` is a little below
+   atmosphere). The loss time is the last upward crossing of ``λ = onset_fraction``, linearly
+   interpolated between samples, the level kept at least ``k_sigma·σ`` away from both ends so
    noise can never trigger it. This is the time the window labelled 1 ends at.
 
 The defaults (in ``conf/label``) and the accuracy of the rule against the virtual cell's true
@@ -56,16 +59,16 @@ class LossDetector:
     median_samples: int = 3
     min_vacuum_kpa: float = 5.0
     lost_fraction: float = 0.5
-    onset_fraction: float = 0.2
+    onset_fraction: float = 0.5
     confirm_s: float = 0.05
     k_sigma: float = 8.0
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.onset_fraction <= self.lost_fraction < 1.0:
-            raise ValueError(
-                "label.detector: need 0 < onset_fraction <= lost_fraction < 1, got "
-                f"{self.onset_fraction}, {self.lost_fraction}"
-            )
+        for key in ("onset_fraction", "lost_fraction"):
+            if not 0.0 < getattr(self, key) < 1.0:
+                raise ValueError(
+                    f"label.detector.{key} must be in (0, 1), got {getattr(self, key)}"
+                )
         if self.median_samples < 1 or self.median_samples % 2 == 0:
             raise ValueError(f"label.detector.median_samples must be odd, {self.median_samples}")
         if self.baseline_s <= 0 or self.confirm_s < 0 or self.k_sigma <= 0:
@@ -100,37 +103,42 @@ class LossDetector:
         sigma = float(1.4826 * np.median(np.abs(base_p - p_hold)))
         v0 = self.p_atm_kpa - p_hold
         if v0 < self.min_vacuum_kpa:
-            return LossDetection("no_grasp", math.nan, p_hold, sigma, v0)
-        lam = (pf - p_hold) / v0
-        lost = lam >= self.lost_fraction
+            return LossDetection("no_grasp", math.nan, p_hold, sigma, v0, math.nan)
+        lost = pf - p_hold >= self.lost_fraction * v0
         if not lost[-1]:
-            return LossDetection("held", math.nan, p_hold, sigma, v0)
+            return LossDetection("held", math.nan, p_hold, sigma, v0, math.nan)
         first = int(np.flatnonzero(~lost)[-1]) + 1 if (~lost).any() else 0
         if t[-1] - t[first] < self.confirm_s:
-            return LossDetection("held", math.nan, p_hold, sigma, v0)
-        level = max(self.onset_fraction, self.k_sigma * sigma / v0)
-        level = min(level, self.lost_fraction)
-        below = np.flatnonzero(lam[: first + 1] < level)
+            return LossDetection("held", math.nan, p_hold, sigma, v0, math.nan)
+        p_end = float(np.median(pf[first:][t[first:] >= t[-1] - self.confirm_s]))
+        rise = p_end - p_hold
+        lam = (pf - p_hold) / rise  # 0 holding, 1 at the final (lost) level
+        margin = self.k_sigma * sigma / rise
+        level = float(np.clip(self.onset_fraction, margin, 1.0 - margin))
+        below = np.flatnonzero(lam < level)
         if below.size == 0:  # lost from the first sample on
-            return LossDetection("failed", float(t[0]), p_hold, sigma, v0)
+            return LossDetection("failed", float(t[0]), p_hold, sigma, v0, p_end)
         i = int(below[-1])
+        if i + 1 >= t.size:  # the trace ends below the level (cannot happen after the checks)
+            return LossDetection("held", math.nan, p_hold, sigma, v0, math.nan)
         # linear interpolation of the crossing between samples i and i+1
         frac = (level - lam[i]) / (lam[i + 1] - lam[i])
         t_loss = float(t[i] + frac * (t[i + 1] - t[i]))
-        return LossDetection("failed", t_loss, p_hold, sigma, v0)
+        return LossDetection("failed", t_loss, p_hold, sigma, v0, p_end)
 
 
 @dataclass(frozen=True)
 class LossDetection:
     """Outcome of :meth:`LossDetector.detect`: ``status`` in {held, failed, no_grasp},
     ``t_loss_s`` (from the motion start; nan unless failed), ``p_hold_kpa``, ``noise_kpa``
-    (σ), ``vacuum_kpa`` (V0)."""
+    (σ), ``vacuum_kpa`` (V0) and ``p_end_kpa`` (the final lost level; nan unless failed)."""
 
     status: str
     t_loss_s: float
     p_hold_kpa: float
     noise_kpa: float
     vacuum_kpa: float
+    p_end_kpa: float
 
     @property
     def failed(self) -> bool:

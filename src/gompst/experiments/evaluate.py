@@ -108,7 +108,7 @@ def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalCont
                 "collided_with": ",".join(collided)
                 if isinstance(collided, list | tuple)
                 else collided,
-                "motion_time_s": traj.motion_time_s,
+                "motion_time_s": getattr(trial, "motion_time_s", traj.motion_time_s),
                 "reason": "",
             }
         )

@@ -53,21 +53,23 @@ __all__ = [
 ]
 
 SCHEMA_VERSION = 1
-_TOP_KEYS = {
-    "schema_version",
-    "name",
-    "notes",
-    "start_q",
-    "goal",
-    "obstacles",
-    "object",
-    "metadata",
-}
+_TOP_KEYS = frozenset(
+    {
+        "schema_version",
+        "name",
+        "notes",
+        "start_q",
+        "goal",
+        "obstacles",
+        "object",
+        "metadata",
+    }
+)
 _REQUIRED_TOP = ("name", "start_q", "goal", "obstacles", "object")
-_OBSTACLE_KEYS = {"name", "center", "size", "yaw_rad"}
-_OBJECT_KEYS = {"footprint_m", "density_kg_m3"}
-_JOINT_GOAL_KEYS = {"type", "q"}
-_POSE_GOAL_KEYS = {"type", "position", "rpy", "free_axis_rotation", "q_seed"}
+_OBSTACLE_KEYS = frozenset({"name", "center", "size", "yaw_rad"})
+_OBJECT_KEYS = frozenset({"footprint_m", "density_kg_m3"})
+_JOINT_GOAL_KEYS = frozenset({"type", "q"})
+_POSE_GOAL_KEYS = frozenset({"type", "position", "rpy", "free_axis_rotation", "q_seed"})
 
 
 class ProblemFileError(ValueError):
@@ -86,8 +88,22 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True)
-class JointGoal:
+class _ValueEq:
+    """Equality and hash by the YAML form (dataclasses holding numpy arrays cannot use the
+    generated ``__eq__``)."""
+
+    def to_dict(self) -> dict:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is type(self) and self.to_dict() == other.to_dict()  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return hash(yaml.safe_dump(self.to_dict(), sort_keys=True))
+
+
+@dataclass(frozen=True, eq=False)
+class JointGoal(_ValueEq):
     """Goal configuration ``q`` (6,) rad."""
 
     q: np.ndarray
@@ -99,8 +115,8 @@ class JointGoal:
         return {"type": "joint", "q": [float(v) for v in self.q]}
 
 
-@dataclass(frozen=True)
-class PoseGoal:
+@dataclass(frozen=True, eq=False)
+class PoseGoal(_ValueEq):
     """Goal tool pose in the world: ``position`` (3,) m, ``rpy`` (3,) rad; with
     ``free_axis_rotation`` the rotation about the tool z axis (suction normal) is free."""
 
@@ -131,8 +147,8 @@ class PoseGoal:
         return out
 
 
-@dataclass(frozen=True)
-class Problem:
+@dataclass(frozen=True, eq=False)
+class Problem(_ValueEq):
     """One transport problem. ``start_q`` (6,) rad; ``obstacles`` world-frame boxes;
     ``footprint_m`` the grasped face (x, y) of the block, m; ``density_kg_m3`` its density."""
 
@@ -143,7 +159,7 @@ class Problem:
     footprint_m: tuple[float, float]
     density_kg_m3: float = 7850.0
     notes: str = ""
-    metadata: Mapping[str, Any] = field(default_factory=dict, compare=False)
+    metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start_q", _frozen(self.start_q))
@@ -220,10 +236,12 @@ def _number(path: Path | str, name: str, value: Any, positive: bool = False) -> 
     return float(value)
 
 
-def _mapping(path: Path | str, name: str, value: Any, allowed: set[str]) -> Mapping:
+def _mapping(path: Path | str, name: str, value: Any, allowed: frozenset[str]) -> Mapping:
     if not isinstance(value, Mapping):
         raise ProblemFileError(path, name, f"must be a mapping, got {type(value).__name__}")
     unknown = sorted(set(map(str, value)) - allowed)
+    if unknown and name == "<top level>":
+        raise ProblemFileError(path, unknown[0], f"unknown key (allowed: {sorted(allowed)})")
     if unknown:
         raise ProblemFileError(
             path, f"{name}.{unknown[0]}", f"unknown key (allowed: {sorted(allowed)})"

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -149,10 +150,21 @@ def _grid(table: pd.DataFrame, column: str, variants: tuple[Variant, ...]) -> pd
     ).reindex(columns=[v.key for v in variants])
 
 
-def _blocks(table: pd.DataFrame, cases: ExperimentCases):
+@dataclass(frozen=True)
+class _Row:
+    """One mass row of a Table-1 block: the values per variant, the speedup (NaN if n/a)."""
+
+    mass: float
+    values: list[float]
+    kind: str
+    with_speedup: bool
+    speedup: float
+
+
+def _blocks(table: pd.DataFrame, cases: ExperimentCases) -> list[tuple[str, list[_Row]]]:
+    """The three blocks of Table 1 (success rate, motion time, compute time), mass rows each."""
     variants = cases.variants
     sp = speedups(table, cases.headline)
-    masses = list(cases.masses_kg)
     blocks = []
     for title, column, kind, with_speedup in (
         ("Success rate", "success_rate", "rate", False),
@@ -160,12 +172,17 @@ def _blocks(table: pd.DataFrame, cases: ExperimentCases):
         ("Compute time per plan [s]", "compute_time_s", "time", False),
     ):
         grid = _grid(table, column, variants)
-        lines = []
-        for mass in masses:
-            values = [float(grid.loc[mass, v.key]) for v in variants]
-            extra = _cell(sp.get(mass, math.nan), "speedup", False) if with_speedup else ""
-            lines.append((mass, values, kind, with_speedup, sp.get(mass, math.nan), extra))
-        blocks.append((title, lines))
+        rows = [
+            _Row(
+                mass,
+                [float(grid.loc[mass, v.key]) for v in variants],
+                kind,
+                with_speedup,
+                sp.get(mass, math.nan),
+            )
+            for mass in cases.masses_kg
+        ]
+        blocks.append((title, rows))
     return blocks
 
 
@@ -184,11 +201,11 @@ def format_markdown(
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for block_title, rows in _blocks(table, cases):
         lines.append(f"| **{block_title}** |" + " |" * (len(head) - 1))
-        for mass, values, kind, with_speedup, sp, _ in rows:
-            cells = [_cell(v, kind, False) for v in values]
-            speed = _cell(sp, "speedup", False) if with_speedup else ""
+        for r in rows:
+            cells = [_cell(v, r.kind, False) for v in r.values]
+            speed = _cell(r.speedup, "speedup", False) if r.with_speedup else ""
             lines.append(
-                f"| {_mass_label(mass, train_masses)} | " + " | ".join(cells) + f" | {speed} |"
+                f"| {_mass_label(r.mass, train_masses)} | " + " | ".join(cells) + f" | {speed} |"
             )
     lines.append("")
     lines.append(
@@ -263,13 +280,15 @@ def format_latex(table: pd.DataFrame, cases: ExperimentCases, train_masses: Iter
     for block_title, rows in _blocks(table, cases):
         out.append(f"\\multicolumn{{{n}}}{{c}}{{\\textbf{{{block_title}}}}} \\\\")
         out.append(r"\midrule")
-        for mass, values, kind, with_speedup, sp, _ in rows:
+        for r in rows:
             cells = []
-            for v, value in zip(variants, values, strict=True):
-                text = _cell(value, kind, True)
+            for v, value in zip(variants, r.values, strict=True):
+                text = _cell(value, r.kind, True)
                 cells.append(f"\\textbf{{{text}}}" if v == cases.headline else text)
-            speed = _cell(sp, "speedup", True) if with_speedup else ""
-            out.append(" & ".join([_mass_label(mass, train_masses, True), *cells, speed]) + r" \\")
+            speed = _cell(r.speedup, "speedup", True) if r.with_speedup else ""
+            out.append(
+                " & ".join([_mass_label(r.mass, train_masses, True), *cells, speed]) + r" \\"
+            )
         out.append(r"\midrule")
     out[-1] = r"\bottomrule"
     out.append(f"\\multicolumn{{{n}}}{{l}}{{\\footnotesize * mass unseen in training.}}")

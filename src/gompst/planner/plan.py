@@ -404,6 +404,20 @@ def plan(
         else:
             x0 = interpolate_warm_start(warm_x, warm_h, horizon, n)
         res = run_sqp(qp, constraints, x0, trust_scale, settings.sqp)
+        if res.status == "qp_failure" and warm_x is not None:
+            # numerical trouble from the interpolated warm start: retry from the straight line
+            retry = run_sqp(
+                qp,
+                constraints,
+                _line_guess(start_q, goal_q, horizon, n, dt),
+                trust_scale,
+                settings.sqp,
+            )
+            retry.qp_solves += res.qp_solves
+            retry.iterations += res.iterations
+            for key, value in res.timings.items():
+                retry.timings[key] = retry.timings.get(key, 0.0) + value
+            res = retry
         stats["iterations"] += res.iterations
         stats["qp_solves"] += res.qp_solves
         stats["linearise_s"] += res.timings.get("linearise_s", 0.0)

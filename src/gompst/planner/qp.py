@@ -14,7 +14,8 @@ The QP at the current iterate ``X̄`` (all parameters, DPP):
          q_{t+1} = q_t + q̇_t dt + ½ q̈_t dt²,   q̇_{t+1} = q̇_t + q̈_t dt      (t < N−1)
          lo ≤ X_t ≤ hi (joint position, velocity, acceleration boxes)
          |q̈_{t+1} − q̈_t| ≤ j_max dt                                          (jerk)
-         |X − X̄| ≤ trust (elementwise; the trust-region box)
+         |X − X̄| ≤ trust (elementwise; the trust-region box, intersected with the joint
+                        box into one pair of bound parameters)
          Σ_j J_{g,j} · X[index_g[:, j], cols_g] ≤ b_g + σ_g,  σ_g ≥ 0     (linearised rows)
 
 where for every non-linear constraint group ``g`` (a :class:`~gompst.constraints.base.
@@ -31,6 +32,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -163,13 +165,13 @@ class TransportQP:
         self.dt = cp.Parameter(nonneg=True, name="dt")
         self.dt2h = cp.Parameter(nonneg=True, name="dt2_half")
         self.jdt = cp.Parameter((n - 1, N_JOINTS), nonneg=True, name="jerk_dt")
-        self.lo = cp.Parameter((n, STATE_DIM), name="lo")
-        self.hi = cp.Parameter((n, STATE_DIM), name="hi")
+        # The joint boxes and the trust box intersect into one box per entry (half the rows):
+        # lower = max(lo, x_ref − trust), upper = min(hi, x_ref + trust), set in numpy.
+        self.lower = cp.Parameter((n, STATE_DIM), name="lower")
+        self.upper = cp.Parameter((n, STATE_DIM), name="upper")
         self.start = cp.Parameter(STATE_DIM, name="start")
         self.tail_mask = cp.Parameter((n, STATE_DIM), nonneg=True, name="tail_mask")
         self.tail_goal = cp.Parameter((n, STATE_DIM), name="tail_goal")
-        self.x_ref = cp.Parameter((n, STATE_DIM), name="x_ref")
-        self.trust = cp.Parameter((n, STATE_DIM), nonneg=True, name="trust")
         self.penalty = cp.Parameter(nonneg=True, name="penalty")
         self.weight = cp.Parameter(nonneg=True, name="objective_weight")
 
@@ -178,12 +180,10 @@ class TransportQP:
             cp.multiply(self.tail_mask, X) == self.tail_goal,
             X[1:, Q] == X[:-1, Q] + self.dt * X[:-1, QD] + self.dt2h * X[:-1, QDD],
             X[1:, QD] == X[:-1, QD] + self.dt * X[:-1, QDD],
-            X - self.lo >= 0,
-            self.hi - X >= 0,
+            X - self.lower >= 0,
+            self.upper - X >= 0,
             X[1:, QDD] - X[:-1, QDD] <= self.jdt,
             X[:-1, QDD] - X[1:, QDD] <= self.jdt,
-            X - self.x_ref <= self.trust,
-            self.x_ref - X <= self.trust,
         ]
         self.group_jac: list[list[cp.Parameter]] = []
         self.group_rhs: list[cp.Parameter] = []
@@ -236,8 +236,8 @@ class TransportQP:
         self.dt2h.value = 0.5 * float(limits.dt_s) ** 2
         self.jdt.value = np.tile(limits.qddd_max * limits.dt_s, (n - 1, 1))
         lo, hi = limits.box()
-        self.lo.value = np.tile(lo, (n, 1))
-        self.hi.value = np.tile(hi, (n, 1))
+        self._lo = np.tile(lo, (n, 1))
+        self._hi = np.tile(hi, (n, 1))
         zeros = np.zeros(N_JOINTS)
         self.start.value = np.concatenate([start_q, zeros, zeros])
         goal = np.concatenate([goal_q, zeros, zeros])
@@ -258,8 +258,17 @@ class TransportQP:
         """Set the linearisation point ``x_ref`` (N, 18), the trust box (N, 18) ≥ 0, the penalty
         ``μ`` and, per group, ``(value − upper (M,), jac (M, w, |cols|), rhs (M,))``: ``rhs`` is
         computed here if given as None."""
-        self.x_ref.value = x_ref
-        self.trust.value = trust
+        if np.any(trust < 0):
+            raise ValueError("trust box sizes must be >= 0")
+        lower = np.maximum(self._lo, x_ref - trust)
+        upper = np.minimum(self._hi, x_ref + trust)
+        # a reference farther outside the joint box than the trust size (only a warm start can
+        # be) would empty the box: fall back to the joint box for those entries
+        empty = lower > upper
+        lower[empty] = self._lo[empty]
+        upper[empty] = self._hi[empty]
+        self.lower.value = lower
+        self.upper.value = upper
         self.penalty.value = float(penalty)
         if len(linearisations) != len(self.structure.groups):
             raise ValueError("one linearisation per constraint group is required")
@@ -283,7 +292,11 @@ class TransportQP:
             kwargs = {"warm_start": True, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True}
         t0 = time.perf_counter()
         try:
-            self.problem.solve(solver=solver, enforce_dpp=True, **kwargs)
+            with warnings.catch_warnings():
+                # "Solution may be inaccurate": the status says so and the planner's final
+                # feasibility check judges the trajectory itself.
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver=solver, enforce_dpp=True, **kwargs)
             status = str(self.problem.status)
         except cp.error.SolverError as exc:
             status = f"solver_error: {exc}"

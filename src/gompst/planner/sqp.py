@@ -9,10 +9,13 @@ violations):
 - ratio ≥ ``accept_ratio`` → accept; ratio ≥ ``grow_ratio`` → Δ ← min(Δ·grow, Δ_max);
 - otherwise reject and Δ ← Δ·shrink;
 - when the predicted decrease is negligible or Δ < Δ_min: if the constraints hold we are done,
-  else μ ← μ·``penalty_growth`` (up to ``penalty_max``: then the horizon is declared infeasible).
+  else μ ← μ·``penalty_growth`` — unless ``penalty_max`` is reached or the worst violation did not
+  drop below ``stall_ratio`` × its value at the start of this penalty level (a local minimum of
+  the violation, e.g. an arm threaded through a box): then the horizon is declared infeasible.
 
 Iteration 0 is a projection: a QP with an (effectively) unbounded trust box from the warm start,
-which need not satisfy the dynamics. If that QP is infeasible, the *linear* constraints (limits,
+which need not satisfy the dynamics (retried with a smaller box, ``projection_trust_retry``, if
+the solver fails numerically). If that QP is infeasible, the *linear* constraints (limits,
 jerk, dynamics, start/goal at rest in ``H`` steps) cannot be met, whatever the non-linear ones:
 the horizon is too short — detected in one QP solve.
 
@@ -55,6 +58,8 @@ class SQPSettings:
     constraint_tol: float = 1e-4
     improvement_tol: float = 1e-5
     projection_trust: float = 1e3
+    projection_trust_retry: float = 10.0
+    stall_ratio: float = 0.98
     stop_when_feasible: bool = True
 
 
@@ -162,8 +167,11 @@ def run_sqp(
     # Iteration 0: projection onto the linear constraints (+ linearised rows, penalised).
     penalty = settings.penalty_initial
     values = eval_timed(x_init)
-    qp.set_iterate(x_init, scale * settings.projection_trust, penalty, linearisation(values))
-    sol = solve_timed()
+    for trust0 in (settings.projection_trust, settings.projection_trust_retry):
+        qp.set_iterate(x_init, scale * trust0, penalty, linearisation(values))
+        sol = solve_timed()
+        if sol.ok or "infeasible" in sol.status:
+            break
     if not sol.ok:
         status = "linear_infeasible" if "infeasible" in sol.status else "qp_failure"
         return SQPResult(
@@ -175,6 +183,7 @@ def run_sqp(
     merit = smooth(x) + penalty * _violation_sum(values)
     trust = settings.trust_initial
     iterations = 0
+    level_start_violation = viol_max
     if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
         return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
 
@@ -219,17 +228,22 @@ def run_sqp(
         # Converged for this penalty (model predicts no progress, or the trust box collapsed).
         if viol_max <= settings.constraint_tol:
             return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
-        if penalty * settings.penalty_growth > settings.penalty_max:
+        stalled = viol_max > settings.stall_ratio * level_start_violation
+        if penalty * settings.penalty_growth > settings.penalty_max or stalled:
+            why = "stalled" if stalled else "still violated"
+
             return SQPResult(
                 "infeasible",
                 x,
                 viol_max,
                 iterations,
                 solves,
-                f"non-linear constraints still violated by {viol_max:.3g} at the maximum penalty",
+                f"non-linear constraints {why}: worst violation {viol_max:.3g} at penalty "
+                f"{penalty:.3g}",
                 timings,
             )
         penalty *= settings.penalty_growth
+        level_start_violation = viol_max
         trust = max(trust, settings.trust_initial)
         merit = smooth(x) + penalty * _violation_sum(values)
     if viol_max <= settings.constraint_tol:

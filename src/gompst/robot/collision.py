@@ -67,7 +67,7 @@ _LINK_PREFIXES = (
 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Box:
     """An axis-aligned-in-z box obstacle: ``center`` (3,) m in the world, full side lengths
     ``size`` (3,) m along its own x, y, z, rotated by ``yaw_rad`` about world z."""
@@ -122,6 +122,12 @@ class Box:
         outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
         inside = np.minimum(np.max(q, axis=-1), 0.0)
         return outside + inside
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Box) and self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash((self.name, tuple(self.center), tuple(self.size), self.yaw_rad))
 
     def to_dict(self) -> dict:
         return {
@@ -228,7 +234,7 @@ def _reach_bound(robot: RobotModel, body: _Body) -> float:
     return total
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CollisionModel:
     """Distance queries for a fixed (robot, block, obstacles) scene. Immutable; each query
     allocates its own pinocchio Data and coal request/result objects.
@@ -337,8 +343,10 @@ class CollisionModel:
 
     def min_distance(self, q: np.ndarray) -> tuple[float, str]:
         """Smallest signed distance over pairs and waypoints of ``q`` ((6,) or (N, 6)), with the
-        pair name."""
+        pair name (``(inf, "")`` when no pair is kept)."""
         d = self.distances_batch(np.atleast_2d(np.asarray(q, dtype=float)))
+        if d.size == 0:
+            return float("inf"), ""
         k, p = np.unravel_index(int(np.argmin(d)), d.shape)
         return float(d[k, p]), self.pair_names[p]
 
@@ -359,8 +367,8 @@ class CollisionModel:
         model = self.robot.model
         data = model.createData()
         nj = model.njoints
-        rot_j = np.empty((n, nj, 3, 3))
-        pos_j = np.empty((n, nj, 3))
+        homog = np.empty((n, nj, 4, 4))
+        homog[:, 0] = np.eye(4)
         jac = np.empty((n, 6, model.nv)) if gradients else None
         omi = data.oMi
         for k in range(n):
@@ -370,9 +378,9 @@ class CollisionModel:
             else:
                 pin.forwardKinematics(model, data, q[k])
             for j in range(1, nj):
-                m = omi[j]
-                rot_j[k, j] = m.rotation
-                pos_j[k, j] = m.translation
+                homog[k, j] = omi[j].homogeneous
+        rot_j = homog[:, :, :3, :3]
+        pos_j = homog[:, :, :3, 3]
         # World poses of all bodies: (N, B, 3, 3), (N, B, 3).
         b_joint = np.array([b.joint_id for b in self.bodies])
         b_rot = np.array([b.placement.rotation for b in self.bodies])

@@ -41,8 +41,8 @@ class IKStatus(enum.Enum):
     """Outcome of :func:`solve_ik`."""
 
     SUCCESS = "success"
-    UNREACHABLE = "unreachable"  # no restart converged, no joint held at a limit
-    JOINT_LIMITS = "joint_limits"  # no restart converged and the best one ended on a joint limit
+    UNREACHABLE = "unreachable"  # no attempt converged, not even with the joint limits lifted
+    JOINT_LIMITS = "joint_limits"  # reachable from the seed only by leaving the joint limits
 
 
 @dataclass(frozen=True)
@@ -222,8 +222,14 @@ def solve_ik(
             best = (score, q, ep, er)
     assert best is not None
     _, q, ep, er = best
-    at_limit = bool(np.any(np.isclose(q, q_min, atol=1e-9) | np.isclose(q, q_max, atol=1e-9)))
-    status = IKStatus.JOINT_LIMITS if at_limit else IKStatus.UNREACHABLE
+    # Diagnose: does the pose have a solution once the joint limits are lifted (same seed)?
+    free_min = np.full_like(q_min, -np.inf)
+    free_max = np.full_like(q_max, np.inf)
+    *_, it, free_ok = _run(
+        solver, q_seed, free_min, free_max, max_iterations, position_tol_m, rotation_tol_rad
+    )
+    total_it += it
+    status = IKStatus.JOINT_LIMITS if free_ok else IKStatus.UNREACHABLE
     return IKResult(status, q, ep, er, total_it)
 
 

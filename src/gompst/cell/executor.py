@@ -1,0 +1,254 @@
+"""Execute a planned joint trajectory in the virtual cell for N seeded trials.
+
+A trajectory file (``gompst.planner.trajectory.Trajectory``: waypoints ``(q, q̇, q̈)`` at
+``t_step``) is resampled at the UR's 125 Hz command rate with quintic Hermite interpolation
+(position, velocity and acceleration continuous and exact at every waypoint), checked against
+the robot's joint position and velocity limits, and run once per trial with that trial's
+physics drawn from ``conf/cell`` (``numpy.random.default_rng([seed, trial])``). The block is
+held at the start configuration, the motion runs, then the last waypoint is held for
+``hold_s`` so late failures show.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gompst.cell.lift import CellInputError
+from gompst.cell.params import CellParams
+from gompst.cell.scene import CellScene, build_scene
+from gompst.cell.simulate import RunRecord, Setpoints, simulate
+from gompst.robot.model import BlockSpec, RobotModel
+
+DEFAULT_HOLD_S = 0.5
+VELOCITY_TOLERANCE = 0.02  # fraction by which |q̇| may exceed the model's limit (round-off)
+
+
+class Outcome(enum.Enum):
+    """Primary outcome of a trial (``value`` is the lower-case name used in tables)."""
+
+    HELD = "held"
+    DROPPED = "dropped"
+    COLLISION = "collision"
+    TORQUE_SATURATION = "torque_saturation"
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """One executed trial.
+
+    ``outcome``: DROPPED if the block separated (``t_fail_s`` from the motion start), else
+    COLLISION if arm, gripper or block touched an obstacle (``collided_with`` = (body, obstacle),
+    ``t_collision_s``), else TORQUE_SATURATION if any commanded torque hit the UR5's limits, else
+    HELD. A collision that happens before a drop makes the outcome COLLISION.
+    """
+
+    outcome: Outcome
+    trial: int
+    seed: tuple[int, int]
+    t_fail_s: float | None
+    collided_with: tuple[str, str] | None
+    t_collision_s: float | None
+    saturated_steps: int
+    max_torque_ratio: float
+    tracking_error_rad: float
+    motion_time_s: float
+
+    @property
+    def success(self) -> bool:
+        return self.outcome is Outcome.HELD
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "trial": self.trial,
+            "outcome": self.outcome.value,
+            "t_fail_s": self.t_fail_s,
+            "collided_with": list(self.collided_with) if self.collided_with else None,
+            "t_collision_s": self.t_collision_s,
+            "saturated_steps": self.saturated_steps,
+            "max_torque_ratio": round(self.max_torque_ratio, 4),
+            "tracking_error_rad": round(self.tracking_error_rad, 6),
+        }
+
+
+def resample(traj: Any, period_s: float) -> Setpoints:
+    """Quintic Hermite resampling of a trajectory's waypoints at ``period_s`` (from t = 0 to the
+    end; the last setpoint is the last waypoint)."""
+    t_step = float(traj.t_step_s)
+    q, qd, qdd = (np.asarray(a, dtype=float) for a in (traj.q, traj.qd, traj.qdd))
+    horizon = q.shape[0] - 1
+    duration = horizon * t_step
+    n = int(np.floor(duration / period_s + 1e-9)) + 1
+    t = np.minimum(np.arange(n) * period_s, duration)
+    if t[-1] < duration - 1e-9:
+        t = np.append(t, duration)
+    seg = np.minimum((t / t_step + 1e-9).astype(int), max(horizon - 1, 0))
+    if horizon == 0:
+        return Setpoints(period_s, q[[0] * len(t)], qd[[0] * len(t)], qdd[[0] * len(t)])
+    tau = ((t - seg * t_step) / t_step)[:, None]
+    h = t_step
+    p0, v0, a0 = q[seg], qd[seg] * h, qdd[seg] * h * h
+    p1, v1, a1 = q[seg + 1], qd[seg + 1] * h, qdd[seg + 1] * h * h
+    # quintic Hermite basis in normalised time
+    c0 = p0
+    c1 = v0
+    c2 = a0 / 2.0
+    c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+    c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+    c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+    pos = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
+    vel = c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
+    acc = 2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
+    return Setpoints(period_s, pos, vel / h, acc / (h * h))
+
+
+def check_trajectory(traj: Any, robot: RobotModel) -> None:
+    """Raise :class:`CellInputError` naming the waypoint and joint if the trajectory leaves the
+    joint position limits or exceeds the velocity limits."""
+    q = np.asarray(traj.q, dtype=float)
+    qd = np.asarray(traj.qd, dtype=float)
+    for name, arr in (("q", q), ("qd", qd), ("qdd", np.asarray(traj.qdd, dtype=float))):
+        if arr.ndim != 2 or arr.shape[1] != 6 or not np.all(np.isfinite(arr)):
+            raise CellInputError(f"trajectory field '{name}' must be finite (H+1, 6)")
+    tol = 1e-6
+    bad = np.argwhere((q < robot.q_min - tol) | (q > robot.q_max + tol))
+    if len(bad):
+        k, j = bad[0]
+        raise CellInputError(
+            f"trajectory field 'q': waypoint {k} joint {j} = {q[k, j]:.4f} rad outside "
+            f"[{robot.q_min[j]:.4f}, {robot.q_max[j]:.4f}]"
+        )
+    limit = robot.qd_max * (1.0 + VELOCITY_TOLERANCE)
+    bad = np.argwhere(np.abs(qd) > limit)
+    if len(bad):
+        k, j = bad[0]
+        raise CellInputError(
+            f"trajectory field 'qd': waypoint {k} joint {j} = {qd[k, j]:.4f} rad/s exceeds the "
+            f"limit {robot.qd_max[j]:.4f}"
+        )
+
+
+class Executor:
+    """Runs trajectories in the cell for one robot, cell and (optional) obstacle set."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        cell: CellParams,
+        obstacles: Sequence[Any] = (),
+        footprint_m: tuple[float, float] = (0.100, 0.100),
+        density_kg_m3: float = 7850.0,
+        hold_s: float = DEFAULT_HOLD_S,
+    ) -> None:
+        self.robot = robot
+        self.cell = cell
+        self.obstacles = tuple(obstacles)
+        self.footprint_m = (float(footprint_m[0]), float(footprint_m[1]))
+        self.density = float(density_kg_m3)
+        self.hold_s = float(hold_s)
+        self._scenes: dict[float, CellScene] = {}
+
+    def scene(self, mass_kg: float) -> CellScene:
+        key = round(float(mass_kg), 6)
+        if key not in self._scenes:
+            block = BlockSpec.steel(key, self.footprint_m, self.density)
+            self._scenes[key] = build_scene(
+                self.robot, block, self.obstacles, self.cell.timestep_s, self.cell.gravity_m_s2
+            )
+        return self._scenes[key]
+
+    def run_trial(
+        self, traj: Any, mass_kg: float, trial: int, seed: int, keep_record: bool = False
+    ) -> tuple[TrialResult, RunRecord | None]:
+        rng = np.random.default_rng([int(seed), int(trial)])
+        physics = self.cell.sample_trial(rng)
+        setpoints = resample(traj, self.cell.command_period_s)
+        record = simulate(
+            self.scene(mass_kg),
+            physics,
+            setpoints,
+            rng,
+            hold_after_s=self.hold_s,
+            stop_after_failure_s=None if keep_record else 0.05,
+        )
+        t0 = record.motion_start_s
+        t_fail = None if record.t_separation_s is None else record.t_separation_s - t0
+        col = record.collision
+        t_col = None if col is None else col[0] - t0
+        if t_fail is not None and (t_col is None or t_col > t_fail):
+            outcome, col, t_col = Outcome.DROPPED, None, None
+        elif col is not None:
+            outcome = Outcome.COLLISION
+        elif record.saturated_steps > 0:
+            outcome = Outcome.TORQUE_SATURATION
+        else:
+            outcome = Outcome.HELD
+        result = TrialResult(
+            outcome=outcome,
+            trial=int(trial),
+            seed=(int(seed), int(trial)),
+            t_fail_s=t_fail,
+            collided_with=None if col is None else (col[1], col[2]),
+            t_collision_s=t_col,
+            saturated_steps=record.saturated_steps,
+            max_torque_ratio=record.max_torque_ratio,
+            tracking_error_rad=record.tracking_error_rad,
+            motion_time_s=setpoints.duration_s,
+        )
+        return result, (record if keep_record else None)
+
+    def execute(self, traj: Any, mass_kg: float, trials: int, seed: int) -> list[TrialResult]:
+        _check_mass(mass_kg)
+        if isinstance(trials, bool) or not isinstance(trials, int | np.integer) or trials < 1:
+            raise CellInputError(f"'trials' must be a positive integer, got {trials!r}")
+        check_trajectory(traj, self.robot)
+        return [self.run_trial(traj, mass_kg, k, seed)[0] for k in range(int(trials))]
+
+
+def _check_mass(mass_kg: Any) -> None:
+    from gompst.cell.lift import MASS_RANGE_KG
+
+    if isinstance(mass_kg, bool) or not isinstance(mass_kg, int | float | np.floating):
+        raise CellInputError(f"'mass_kg' must be a number, got {mass_kg!r}")
+    if not (np.isfinite(mass_kg) and MASS_RANGE_KG[0] <= mass_kg <= MASS_RANGE_KG[1]):
+        raise CellInputError(f"'mass_kg' must be in {list(MASS_RANGE_KG)} kg, got {mass_kg}")
+
+
+def execute(
+    traj: Any,
+    robot: RobotModel,
+    params: Any,
+    mass_kg: float,
+    trials: int = 5,
+    seed: int = 0,
+    problem: Any = None,
+    obstacles: Sequence[Any] | None = None,
+) -> list[TrialResult]:
+    """Run ``traj`` in the cell ``trials`` times (contract of docs/architecture.md).
+
+    Args:
+        traj: a :class:`gompst.planner.trajectory.Trajectory`.
+        robot: arm + gripper model.
+        params: composed config (groups ``cell`` and ``object``) or a :class:`CellParams`.
+        mass_kg: block mass.
+        trials, seed: trial ``k`` uses ``numpy.random.default_rng([seed, k])``.
+        problem: optional :class:`gompst.experiments.problems.Problem` (obstacles, block
+            footprint and density).
+        obstacles: boxes (``name``, ``center``, ``size``, ``yaw_rad``) if no ``problem``.
+    """
+    if isinstance(params, CellParams):
+        cell, footprint, density = params, (0.1, 0.1), 7850.0
+    else:
+        cell = CellParams.from_config(params["cell"])
+        footprint = tuple(params["object"]["footprint_m"])
+        density = float(params["object"]["density_kg_m3"])
+    obs: Sequence[Any] = obstacles or ()
+    if problem is not None:
+        obs = problem.obstacles
+        footprint, density = problem.footprint_m, problem.density_kg_m3
+    executor = Executor(robot, cell, obs, footprint, density, hold_s=cell.execute_hold_s)
+    return executor.execute(traj, mass_kg, trials, seed)
