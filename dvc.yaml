@@ -1,6 +1,37 @@
 # The pipeline. Each stage is a thin entry point under stages/ over library code; it lists its own
 # code and only the param keys it reads. Paths come from params.yaml (`paths` group).
 stages:
+  # --- the virtual test cell: calibration evidence (results/cell/README.md) --------------------
+  cell_calibration:
+    cmd: python stages/cell_calibration.py
+    deps:
+      - stages/cell_calibration.py
+      - src/gompst/cell
+      - src/gompst/robot/model.py
+      - src/gompst/robot/ik.py
+      - src/gompst/data/rawlog.py
+    params:
+      - cell
+      - robot
+      - gripper
+      - object.all_masses_kg
+      - object.footprint_m
+      - object.density_kg_m3
+      - paths.results
+    plots:
+      - ${paths.results}/cell/lifts.png:
+          cache: false
+      - ${paths.results}/cell/boundary.png:
+          cache: false
+      - ${paths.results}/cell/pressure_lead.png:
+          cache: false
+      - ${paths.results}/cell/history.png:
+          cache: false
+      - ${paths.results}/cell/seeds.png:
+          cache: false
+    metrics:
+      - ${paths.results}/cell/calibration.json:
+          cache: false
   # --- self-supervised data: collect -> ingest -> label (docs/raw-log-format.md) ---------------
   collect:
     cmd: python stages/collect.py

@@ -131,7 +131,7 @@ cell:
     shear_damping_n_s_m: 30.0
     seal_compression_mm: 0.6
     peel_length_mm: 0.2
-    shear_peel_ratio: 0.25
+    shear_peel_ratio: 0.1
     peel_time_constant_s: 0.025
     slip_limit_mm: 0.4
     slip_leak_mm2_per_mm: 1.0
@@ -174,8 +174,8 @@ collect:
   - 60
   - 90
   a_max_range:
-  - 1.0
-  - 40.0
+  - 2.0
+  - 60.0
   j_max_range:
   - 10.0
   - 4000.0
@@ -192,7 +192,7 @@ ingest:
   pressure_rate_hz: 167.0
   raw_roots:
   - data/raw
-  savgol_window: 9
+  savgol_window: 5
   savgol_polyorder: 3
   diff_source: qd
   joint_max_gap_s: 0.03
@@ -215,7 +215,7 @@ label:
     min_vacuum_kpa: 5.0
     lost_fraction: 0.5
     confirm_s: 0.05
-    onset_fraction: 0.5
+    onset_fraction: 0.95
     k_sigma: 8.0
 model:
   architectures:
@@ -244,6 +244,18 @@ planner:
   d_safe: 0.5
   h: 6
   collision_margin_m: 0.01
+  pairs_per_waypoint: 3
+  max_motion_time_s: 6.0
+  horizon_growth: 1.2
+  capacity_block: 8
+  suction_capacity_factor: 1.15
+  solver: CLARABEL
+  sqp:
+    max_iterations: 25
+    trust_initial: 0.3
+    penalty_initial: 100000.0
+    penalty_max: 100000000.0
+    constraint_tol: 0.0001
 problem:
   names:
   - transport_0.8m

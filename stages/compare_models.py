@@ -30,7 +30,7 @@ from gompst.config import get, get_float, load_params
 from gompst.constraints.analytic import load_analytic_models, multimodal_ratio
 from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
 from gompst.io import atomic_path, atomic_write_json, atomic_write_text
-from gompst.learn.metrics import classification_metrics, reliability_curve, roc_auc
+from gompst.learn.metrics import classification_metrics, json_safe, reliability_curve, roc_auc
 from gompst.learn.modelfile import load_model
 from gompst.learn.train import predict, read_windows
 
@@ -94,7 +94,7 @@ def plot_comparison(table: pd.DataFrame, path: Path) -> None:
     ax.set_ylabel("fraction")
     n = int(table["n_lifts"].iloc[0]) if len(table) else 0
     ax.set_title(f"Held-out lifts: model prediction vs the cell's outcome ({n} lifts)", fontsize=9)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=4, frameon=False)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
@@ -202,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(results / "comparison.md", "\n".join(md) + "\n")
     atomic_write_json(
         results / "comparison.json",
-        {r["model"]: {k: v for k, v in r.items() if k != "model"} for r in rows},
+        json_safe({r["model"]: {k: v for k, v in r.items() if k != "model"} for r in rows}),
     )
     plot_comparison(table, results / "comparison.png")
     plot_reliability(curves, results / "reliability.png")

@@ -8,12 +8,13 @@ Reads ``params.yaml`` (``paths``, ``robot``, ``gripper``, ``ingest``); writes
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 from pathlib import Path
 
 from gompst.config import get, load_params
-from gompst.data.ingest import IngestConfig, ingest_directories, write_interim
+from gompst.data.ingest import IngestConfig, filter_sweep, ingest_directories, write_interim
 from gompst.io import atomic_write_json
 from gompst.robot.model import load_robot_from_params
 
@@ -23,12 +24,21 @@ log = logging.getLogger("stages.ingest")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml", help="composed parameter file")
+    parser.add_argument(
+        "--filter-sweep",
+        action="store_true",
+        help="only print the differentiation error of several Savitzky-Golay settings on the "
+        "logs with ground truth (virtual cell) as JSON; writes nothing",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params)
     robot = load_robot_from_params(params)
     cfg = IngestConfig.from_config(params.ingest, robot_name=str(get(params, "robot.name", str)))
     roots = [Path(r) for r in get(params, "ingest.raw_roots", list)]
+    if args.filter_sweep:
+        print(json.dumps(filter_sweep(roots, robot, cfg), indent=1))
+        return 0
     result = ingest_directories(roots, robot, cfg, progress=True)
     summary = write_interim(result, get(params, "paths.interim", str), cfg)
     results_dir = Path(get(params, "paths.results", str)) / "data"

@@ -25,6 +25,7 @@ import torch
 
 from gompst.config import get, get_float, get_int, load_params
 from gompst.io import atomic_write_json, atomic_write_text
+from gompst.learn.metrics import json_safe
 from gompst.learn.modelfile import load_model
 from gompst.learn.train import TrainConfig, parse_architecture, train_and_save
 
@@ -65,9 +66,9 @@ def run_train(params, h: int, arch: str) -> int:
     summary = {k: v for k, v in metrics.items() if k != "reliability"}
     atomic_write_json(
         out_results / "metrics.json",
-        {"h": h, "architecture": arch, "test": summary, "training": card.training},
+        json_safe({"h": h, "architecture": arch, "test": summary, "training": card.training}),
     )
-    atomic_write_text(out_results / "training_curve.csv", _csv(result.history))
+    atomic_write_text(out_results / "training_curve.csv", _csv(json_safe(result.history)))
     atomic_write_text(out_results / "reliability.csv", _csv(metrics["reliability"]))
     log.info(
         "%s: test AUC %.3f acc %.3f precision %.3f recall %.3f (best epoch %d)",
@@ -101,13 +102,15 @@ def run_select(params, h: int) -> int:
     card = load_model(target).card
     atomic_write_json(
         Path(get(params, "paths.results", str)) / "models" / f"h{h}_selected.json",
-        {
-            "h": h,
-            "architecture": arch,
-            "validation_loss": val_loss,
-            "candidates": {a: v for v, a, _ in candidates},
-            "test": card.metrics["test"],
-        },
+        json_safe(
+            {
+                "h": h,
+                "architecture": arch,
+                "validation_loss": val_loss,
+                "candidates": {a: v for v, a, _ in candidates},
+                "test": card.metrics["test"],
+            }
+        ),
     )
     log.info("h=%d: selected %s (validation loss %.4f)", h, arch, val_loss)
     return 0

@@ -16,14 +16,15 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
 import yaml
+from omegaconf import OmegaConf
 
-from gompst.config import REPO_ROOT, write_params
+from gompst.config import REPO_ROOT, compose_params
+from gompst.experiments.timing import timed_repro
 
 # Every stage of the chain; `train` and `select_model` are matrix/foreach stages (`train@...`).
 REQUIRED_STAGES = (
@@ -82,11 +83,17 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
             shutil.copytree(src, work / name, ignore=ignore)
         else:
             shutil.copy2(src, work / name)
-    write_params(work / "params.yaml", ["experiment=tiny"])
+    # Compose from the copied conf/ (not the live one, which may change while the test runs).
+    composed = OmegaConf.to_yaml(
+        OmegaConf.create(compose_params(["experiment=tiny"], work / "conf"))
+    )
+    (work / "params.yaml").write_text(composed)
     bin_dir = str(Path(sys.executable).parent)
     env = {
         **os.environ,
         "PATH": bin_dir + os.pathsep + os.environ.get("PATH", ""),
+        # The stages import the copied library: a consistent snapshot of the code under test.
+        "PYTHONPATH": str(work / "src"),
         "DVC_NO_ANALYTICS": "1",
         "MPLBACKEND": "Agg",
         "GIT_AUTHOR_NAME": "ci",
@@ -95,12 +102,12 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     dvc = [sys.executable, "-m", "dvc"]
     _run(["git", "init", "-q"], work, env, 60)
     _run([*dvc, "init", "-q"], work, env, 120)
-    start = time.perf_counter()
     # `repro report` runs the chain that the report needs (collect ... report), not side stages
-    # such as the cell calibration figures.
-    _run([*dvc, "repro", "report"], work, env, 900)
-    elapsed = time.perf_counter() - start
-    print(f"tiny dvc repro: {elapsed:.1f} s")  # shown with -s / in the CI log on failure
+    # such as the cell calibration figures. Stage times are printed (pytest -s shows them).
+    times = timed_repro(["report"], cwd=work, env=env, echo=False)
+    print(f"\ntiny dvc repro: {times['total_s']:.1f} s")
+    for s in times["stages"]:
+        print(f"  {s['stage']:<24} {s['wall_time_s']} s")
 
     # Every stage ran and is recorded in the lock file; nothing is left out of date.
     lock = yaml.safe_load((work / "dvc.lock").read_text())["stages"]
@@ -137,6 +144,10 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     for path in plans.loc[plans["feasible"], "trajectory"]:
         assert (work / path).is_file(), path
     trial_rows = pd.read_csv(work / "data" / "evaluation" / "trials.csv")
+    errors = trial_rows[trial_rows["outcome"] == "error"]
+    assert errors.empty, f"executions raised: {errors['reason'].unique().tolist()}"
+    plan_errors = plans[plans["status"] == "error"]
+    assert plan_errors.empty, f"planner errors: {plan_errors['reason'].unique().tolist()}"
     executed = trial_rows[trial_rows["trial"] >= 0]
     per_case = executed.groupby(["plan_id", "mass_kg"]).size()
     assert (per_case == params["experiment"]["trials"]).all()

@@ -42,7 +42,7 @@ cup:
   shear_damping_n_s_m: 30.0
   seal_compression_mm: 0.6     # seal limit: below this lip compression the interface starts to leak
   peel_length_mm: 0.2          # leak area grows as exp(lost compression / this) (Persson & Yang 2008)
-  shear_peel_ratio: 0.25       # lip edge lift per unit shear deflection (lip height/diameter ~ 1/4)
+  shear_peel_ratio: 0.1        # lip edge lift per unit shear deflection (short stiff flat-cup wall)
   peel_time_constant_s: 0.025  # viscoelastic lip: peel front / reseal time (elastomer, tens of ms)
   slip_limit_mm: 0.4           # lip sliding past this distance breaks the lip's contact line
   slip_leak_mm2_per_mm: 1.0    # leak area per mm of slip beyond the slip limit

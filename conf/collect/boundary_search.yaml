@@ -4,7 +4,7 @@ grasp_angles_deg: [0, 30, 45, 60, 90]  # 0 = top-down, 90 = suction normal perpe
 # Ruckig limits of the vertical lift along its path, geometric grids (the boundary spans decades
 # of jerk). Walk: start at the lowest a_max/j_max, raise j_max until the pressure shows a failure,
 # then lower j_max after a failure / raise a_max after a hold.
-a_max_range: [1.0, 40.0]       # m/s^2
+a_max_range: [2.0, 60.0]       # m/s^2
 j_max_range: [10.0, 4000.0]    # m/s^3
 n_a: 12
 n_j: 12

@@ -21,6 +21,11 @@ experiment:
     problem: transport_0.8m
     mass_kg: 1.5
 
+# The tiny learned model (a few dozen lifts) is often too poor for GOMP-ST to find any feasible
+# motion; a shorter horizon cap keeps such an infeasible search (and CI) short.
+planner:
+  max_motion_time_s: 2.5
+
 # Suction models (engineer D): one architecture per h, a short training, a coarser analytic grid.
 model:
   architectures: ["64x64"]

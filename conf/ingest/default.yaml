@@ -7,9 +7,11 @@ pressure_rate_hz: 167.0        # Adafruit MPRLS rate (kept raw for onset detecti
 raw_roots: ["${paths.raw}"]
 # Smoothed differentiation of the joint stream: Savitzky-Golay (scipy.signal.savgol_filter).
 # qdd = d/dt of actual_qd (diff_source: qd) or d2/dt2 of actual_q (diff_source: q), window in
-# joint samples (9 x 8 ms = 72 ms), local polynomial order. Error against the virtual cell's
-# ground truth: results/data/ingest_summary.json (filter_error) and docs/raw-log-format.md.
-savgol_window: 9
+# joint samples (5 x 8 ms = 40 ms), local polynomial order. Chosen by the error against the
+# virtual cell's true specific force (`python stages/ingest.py --filter-sweep`, recorded in
+# results/data/README.md); the running error is in results/data/ingest_summary.json. For a noisy
+# hardware joint stream a longer window (9, order 3) trades bias for noise.
+savgol_window: 5
 savgol_polyorder: 3
 diff_source: qd
 # Validation tolerances [s]: largest gap between consecutive samples (dropped rows) and how far

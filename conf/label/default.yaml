@@ -14,5 +14,5 @@ detector:
   min_vacuum_kpa: 5.0          # less resting vacuum than this: no grasp, lift skipped
   lost_fraction: 0.5           # lost = half the resting vacuum gone from some time to the end ...
   confirm_s: 0.05              # ... for at least 50 ms (irreversible: a held grasp recovers)
-  onset_fraction: 0.5          # loss time: last upward crossing of half the final pressure rise
+  onset_fraction: 0.95         # loss time: where 95 % of the final pressure rise is done (cups vented)
   k_sigma: 8.0                 # ... but never below 8 sigma of the sensor noise

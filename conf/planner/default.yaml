@@ -1,4 +1,17 @@
-t_step_s: 0.024
-d_safe: 0.5
-h: 6
-collision_margin_m: 0.01
+# The time-optimising SQP planner (src/gompst/planner, docs/planner.md).
+t_step_s: 0.024                # waypoint spacing, an integer multiple of the 8 ms controller period
+d_safe: 0.5                    # GOMP-ST threshold on g_theta (headline variant)
+h: 6                           # GOMP-ST history length of the headline model
+collision_margin_m: 0.01       # signed distance kept between robot/gripper/block and every obstacle
+pairs_per_waypoint: 3          # collision rows per waypoint: the nearest (body, obstacle) pairs
+max_motion_time_s: 6.0         # the horizon search gives up above this motion time
+horizon_growth: 1.2            # geometric growth of H while bracketing the smallest feasible H
+capacity_block: 8              # compiled QPs hold N = multiple of this many waypoints (reuse)
+suction_capacity_factor: 1.15  # with a suction constraint, size the QP for H up to this x Ruckig
+solver: CLARABEL               # CLARABEL (default) or OSQP
+sqp:                           # trust region / l1 penalty (gompst.planner.sqp.SQPSettings)
+  max_iterations: 25
+  trust_initial: 0.3           # trust box in units of (1 rad, qd_max, qdd_max)
+  penalty_initial: 1.0e5
+  penalty_max: 1.0e8
+  constraint_tol: 1.0e-4       # accepted non-linear violation (m, m/s^2 or probability)

@@ -25,7 +25,10 @@ DET = LossDetector()
 
 
 def _trace(rng, t_fail, leak=None):
-    """Sensor-like trace: random hold level, noise, lag; optional failure and transient leak."""
+    """Sensor-like trace: random hold level, noise, lag; optional failure and transient leak.
+
+    Returns (t, p, t_cross): ``t_cross`` is when the noise-free trace completes the detector's
+    ``onset_fraction`` of its rise (nan for a held lift)."""
     t = -0.3 + rng.uniform(0, PERIOD) + PERIOD * np.arange(int(1.8 / PERIOD))
     hold = rng.uniform(65.0, 85.0)
     p = np.full_like(t, hold)
@@ -33,29 +36,33 @@ def _trace(rng, t_fail, leak=None):
         t0, depth, width = leak
         bump = depth * (P_ATM_KPA - hold) * np.exp(-0.5 * ((t - t0) / width) ** 2)
         p += bump
+    t_cross = np.nan
     if t_fail is not None:
-        tau = rng.uniform(0.003, 0.012)  # venting time constant of the open cups
+        tau = rng.uniform(0.002, 0.012)  # venting time constant of the open cups
+        p_end = P_ATM_KPA - rng.uniform(0.0, 3.0)  # the ejector keeps pulling a little
         after = t >= t_fail
-        p[after] = P_ATM_KPA + (p[after] - P_ATM_KPA) * np.exp(-(t[after] - t_fail) / tau)
+        p[after] = p_end + (hold - p_end) * np.exp(-(t[after] - t_fail) / tau)
+        t_cross = t_fail + tau * np.log(1.0 / (1.0 - DET.onset_fraction))
     noise = rng.uniform(0.03, 0.3)
     p = p + rng.normal(0, noise, t.size)
     spikes = rng.random(t.size) < 0.01  # rare single-sample glitches of the sensor
     p[spikes] += rng.choice([-1, 1], spikes.sum()) * rng.uniform(2, 8, spikes.sum())
-    return t, np.round(p, 2)
+    return t, np.round(p, 2), t_cross
 
 
 def test_detects_failures_within_two_sampling_periods():
+    """The loss time is where the rise completes ``onset_fraction``, within 2 sensor periods."""
     rng = np.random.default_rng(1234)
     errors = []
     for _ in range(300):
         t_fail = rng.uniform(0.1, 1.2)
-        t, p = _trace(rng, t_fail)
+        t, p, t_cross = _trace(rng, t_fail)
         d = DET.detect(t, p)
         assert d.failed
-        errors.append(d.t_loss_s - t_fail)
+        errors.append(d.t_loss_s - t_cross)
+        assert d.t_loss_s > t_fail - PERIOD  # never before the rise starts
     errors = np.array(errors)
     assert np.mean(np.abs(errors) <= 2 * PERIOD) >= 0.95
-    assert np.all(errors > -PERIOD)  # never (much) before the rise starts
 
 
 def test_never_labels_a_held_lift_failed():
@@ -64,7 +71,7 @@ def test_never_labels_a_held_lift_failed():
         leak = None
         if i % 2:  # half of them with a deep transient leak (up to 90 % vacuum lost)
             leak = (rng.uniform(0.1, 1.0), rng.uniform(0.1, 0.9), rng.uniform(0.005, 0.05))
-        t, p = _trace(rng, None, leak)
+        t, p, _ = _trace(rng, None, leak)
         d = DET.detect(t, p)
         assert d.status == "held", (i, leak)
         assert np.isnan(d.t_loss_s)
@@ -174,7 +181,10 @@ def test_label_dataset_end_to_end(tmp_path):
     acc = detection_accuracy(det, PERIOD, 0.024)
     assert acc["held_labelled_failed"] == 0
     assert acc["failures_missed"] == 0
-    assert acc["within_2_pressure_periods"] >= 0.95
+    assert acc["n_true_failures"] == sum(v is not None for v in truth.values())
+    # synthetic truth = start of the venting (tau 15 ms): 95 % of the rise is 45 ms later
+    assert acc["vs_separation"]["within_2_t_step"] == 1.0
+    assert 0.03 < acc["vs_separation"]["error_median_s"] < 0.05
     for h, splits in tables.items():
         train, test = splits["train"], splits["test"]
         assert not set(train["lift_id"]) & set(test["lift_id"])

@@ -32,3 +32,13 @@ def test_confusion_metrics_and_reliability():
     assert sum(r["count"] for r in rel.rows()) == 6
     with pytest.raises(ValueError, match="0 or 1"):
         classification_metrics(np.array([2]), np.array([0.5]))
+
+
+def test_json_safe_replaces_non_finite():
+    import json
+
+    from gompst.learn.metrics import json_safe
+
+    out = json_safe({"a": float("nan"), "b": [np.float64(1.5), np.inf], "c": np.int64(3)})
+    assert out == {"a": None, "b": [1.5, None], "c": 3}
+    json.dumps(out, allow_nan=False)

@@ -98,3 +98,9 @@ def loose_shear_model_path(tmp_path_factory):
     path = tmp_path_factory.mktemp("models_loose") / "h6" / "model.pt"
     write_shear_model(path, h=6, t_step_s=0.024, threshold_m_s2=12.0)
     return path
+
+
+@pytest.fixture(scope="session")
+def shear_model_writer():
+    """The :func:`write_shear_model` function, for tests that need a model of their own."""
+    return write_shear_model

@@ -92,7 +92,8 @@ def test_search_finds_the_smallest_feasible_horizon(seed):
     oracle = _Oracle(threshold, linear)
     res = search_horizon(oracle, h0, h_max=400)
     assert res.horizon == threshold
-    assert len(set(oracle.calls)) == len(oracle.calls)  # never solves the same horizon twice
+    # a horizon is solved at most twice (a cold failure is retried once, warm)
+    assert max(oracle.calls.count(h) for h in oracle.calls) <= 2
     assert all(s == ("feasible" if h >= threshold else s) for h, s in res.tried.items())
     # bounded work: bracketing is geometric, then bisection
     assert len(oracle.calls) <= 2 * np.log2(400) + abs(h0 - linear) + 4

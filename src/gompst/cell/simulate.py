@@ -2,8 +2,9 @@
 
 The arm is driven as a UR joint servo: setpoints arrive every ``command_period_s``; the servo
 interpolates linearly towards the newest one (so it lags by ``command_delay_periods``) and a
-computed-torque inner loop (MuJoCo's own mass matrix and bias forces of the arm, without the
-block, whose load is a disturbance) tracks it at the physics rate. Torques are clipped to the
+computed-torque inner loop (MuJoCo's own mass matrix and bias forces of the arm, refreshed at
+125 Hz, plus the gravity of the configured payload — the block's mass at its centre, as set on a
+UR's payload screen; the block's inertial load is a disturbance) tracks it at the physics rate. Torques are clipped to the
 UR5's effort limits and every clipped step is counted.
 
 The suction model (:mod:`gompst.cell.suction`) is evaluated between ``mj_step1`` and
@@ -184,6 +185,9 @@ def simulate(
     sep = np.empty(n_total)
     acc6 = np.zeros(6)
     mfull = np.zeros((m.nv, m.nv))
+    jacp = np.zeros((3, m.nv))
+    payload_weight = np.array([0.0, 0.0, mass * physics.gravity_m_s2])  # N, world, upwards
+    tau_payload = np.zeros(6)
     m_arm = mfull[:6, :6]
     effort = scene.effort_max
     kp, kd = physics.kp_per_s2, physics.kd_per_s
@@ -226,7 +230,11 @@ def simulate(
         if step % ticks_per_period == 0:
             mujoco.mj_fullM(m, d, mfull)  # arm inertia refreshed at the controller's 125 Hz
             m_arm = mfull[:6, :6].copy()
-        tau = m_arm @ (qdd_r + kp * err + kd * (qd_r - qd)) + d.qfrc_bias[:6]
+            # UR payload setting: gravity of the configured payload at its centre of gravity
+            cog = d.xpos[gb] + d.xmat[gb].reshape(3, 3) @ centre_tool
+            mujoco.mj_jac(m, d, jacp, None, cog, gb)
+            tau_payload = jacp[:, :6].T @ payload_weight
+        tau = m_arm @ (qdd_r + kp * err + kd * (qd_r - qd)) + d.qfrc_bias[:6] + tau_payload
         ratio = float(np.max(np.abs(tau) / effort))
         if ratio > 1.0:
             saturated += 1

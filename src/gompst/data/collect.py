@@ -465,13 +465,20 @@ def plot_grid(lifts: pd.DataFrame, cfg: CollectConfig, path: Path | str, dpi: in
                 ax.set_xlabel("a_max [m/s²]", fontsize=8)
             if c == 0:
                 ax.set_ylabel("j_max [m/s³]", fontsize=8)
-    handles, labels = axes[0][0].get_legend_handles_labels()
+    handles, labels = [], []
+    for ax in axes.flat:  # the legend of every outcome that occurs in some panel
+        for hd, lb in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lb not in labels:
+                handles.append(hd)
+                labels.append(lb)
     if handles:
-        fig.legend(handles, labels, loc="upper right", fontsize=8, ncol=3)
+        fig.legend(handles, labels, loc="lower center", fontsize=8, ncol=len(labels))
+    n = int(lifts["status"].isin(["held", "failed"]).sum())
     fig.suptitle(
-        f"Boundary search: {len(lifts)} lifts (outcome from the logged pressure)", fontsize=9
+        f"Boundary search: {n} lifts, outcome from the logged pressure (grid: pass 0 levels)",
+        fontsize=9,
     )
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)

@@ -82,7 +82,7 @@ class IngestConfig:
     another robot are rejected), gap and coverage tolerances [s] passed to ``read_raw_log``.
     """
 
-    savgol_window: int = 9
+    savgol_window: int = 5
     savgol_polyorder: int = 3
     diff_source: str = "qd"
     robot_name: str = "ur5"
@@ -229,17 +229,35 @@ def _filter_error(
     return out or None
 
 
-def _truth_outcome(raw: RawLog, t0: float) -> tuple[bool | None, float]:
-    """The cell's true outcome (``truth.json``: ``failed``, ``t_fail_s`` on the log clock) as
-    (failed, separation time from the motion start [s]); (None, nan) without truth."""
+def _truth_outcome(raw: RawLog, t0: float) -> tuple[bool | None, float, float]:
+    """The cell's true outcome, for diagnostics only: (failed, separation time, venting time),
+    times from the motion start [s]; (None, nan, nan) without truth.
+
+    ``truth.json``: ``failed``, ``t_fail_s`` (the cell's separation time, log clock). The venting
+    time — when every cup is back within 0.5 kPa of its highest (atmospheric) pressure, i.e. the
+    suction itself is gone — comes from ``truth.npz`` (``fine_timestamp``, ``fine_p_cup_kpa``
+    (S, n_cups)) when present, nan otherwise.
+    """
     truth = raw.truth or {}
     failed = truth.get("failed")
     if not isinstance(failed, bool):
-        return None, math.nan
+        return None, math.nan, math.nan
     t_fail = truth.get("t_fail_s")
+    t_sep = math.nan
     if failed and isinstance(t_fail, int | float) and math.isfinite(t_fail):
-        return True, float(t_fail) - t0
-    return failed, math.nan
+        t_sep = float(t_fail) - t0
+    t_vent = math.nan
+    arrays = raw.truth_arrays or {}
+    if failed and "fine_timestamp" in arrays and "fine_p_cup_kpa" in arrays:
+        ft = np.asarray(arrays["fine_timestamp"], dtype=float) - t0
+        pc = np.asarray(arrays["fine_p_cup_kpa"], dtype=float)
+        if pc.ndim == 1:
+            pc = pc[:, None]
+        if pc.shape[0] == ft.size and ft.size:
+            vented = np.all(pc >= pc.max() - 0.5, axis=1) & (ft >= 0.0)
+            if vented.any():
+                t_vent = float(ft[np.argmax(vented)])
+    return failed, t_sep, t_vent
 
 
 def ingest_lift(raw: RawLog, robot: Any, cfg: IngestConfig) -> IngestedLift:
@@ -287,7 +305,7 @@ def ingest_lift(raw: RawLog, robot: Any, cfg: IngestConfig) -> IngestedLift:
     row["n_samples"] = len(samples)
     row["duration_s"] = float(t_uniform[-1] - t_uniform[0])
     row["joint_period_s"] = dt
-    row["truth_failed"], row["truth_t_fail_s"] = _truth_outcome(raw, t0)
+    row["truth_failed"], row["truth_t_fail_s"], row["truth_t_vent_s"] = _truth_outcome(raw, t0)
     return IngestedLift(
         meta.lift_id, samples, pressure, row, _filter_error(raw, t_uniform, q, qd, qdd, s, robot)
     )
@@ -433,3 +451,45 @@ def write_interim(result: IngestResult, out_dir: Path | str, cfg: IngestConfig) 
     summary = summarise(result, cfg)
     atomic_write_json(out_dir / "summary.json", summary)
     return summary
+
+
+#: Savitzky–Golay settings compared by :func:`filter_sweep`: (diff_source, window, polyorder).
+SWEEP_FILTERS = (
+    ("qd", 5, 3),
+    ("qd", 7, 3),
+    ("qd", 9, 3),
+    ("qd", 15, 3),
+    ("q", 5, 2),
+    ("q", 7, 3),
+    ("q", 9, 3),
+    ("q", 15, 3),
+)
+
+
+def filter_sweep(
+    roots: Sequence[Path | str], robot: Any, base: IngestConfig, filters=SWEEP_FILTERS
+) -> list[dict[str, Any]]:
+    """Differentiation error (median and 95th percentile over lifts of the RMS and peak error of
+    ``s``, m/s²) of each Savitzky–Golay setting on the logs that carry the cell's truth."""
+    from dataclasses import replace
+
+    out = []
+    for source, window, order in filters:
+        cfg = replace(base, diff_source=source, savgol_window=window, savgol_polyorder=order)
+        result = ingest_directories(roots, robot, cfg)
+        err = result.filter_errors
+        if err.empty:
+            continue
+        out.append(
+            {
+                "diff_source": source,
+                "window": window,
+                "polyorder": order,
+                "lifts": len(err),
+                "s_rms_median_m_s2": float(err["s_rms_m_s2"].median()),
+                "s_rms_p95_m_s2": float(np.percentile(err["s_rms_m_s2"], 95)),
+                "s_peak_err_median_m_s2": float(err["s_peak_err_m_s2"].median()),
+                "s_true_motion_rms_median_m_s2": float(err["s_true_motion_rms_m_s2"].median()),
+            }
+        )
+    return out

@@ -16,12 +16,16 @@ lift; absolute pressure ``p`` [kPa], time ``t`` [s] from the motion start):
 4. The final lost level ``p_end`` is the median of the last ``confirm_s``; the rise fraction
    ``λ(t) = (p(t) − p_hold) / (p_end − p_hold)`` is 0 while holding and 1 once the suction is
    gone (the ejector keeps pulling through the open cups, so ``p_end`` is a little below
-   atmosphere). The loss time is the last upward crossing of ``λ = onset_fraction``, linearly
-   interpolated between samples, the level kept at least ``k_sigma·σ`` away from both ends so
-   noise can never trigger it. This is the time the window labelled 1 ends at.
+   atmosphere). The loss time is the first upward crossing of ``λ = onset_fraction`` after the
+   final lost run begins, linearly interpolated between samples, the level kept at least
+   ``k_sigma·σ`` away from both ends so noise can never trigger it. This is the time the window
+   labelled 1 ends at.
 
-The defaults (in ``conf/label``) and the accuracy of the rule against the virtual cell's true
-separation times are reported in ``results/data/label_summary.json`` (``detection``).
+``onset_fraction = 0.95``: the loss is placed where the pressure has completed 95 % of its rise,
+i.e. when the cups' vacuum is gone (cup venting) — the last instant a pressure sensor can see;
+the block's separation follows it by the time it takes to drift clear of the lips. The defaults
+(in ``conf/label``) and the accuracy of the rule against the virtual cell's true separation and
+venting times are reported in ``results/data/label_summary.json`` (``detection``).
 
 **Windows** (:func:`lift_windows`): end times ``t_end = k·t_step`` (k = 0, 1, …) up to the loss
 (failed lift) or the end of the log (held lift); each holds ``h`` specific-force samples
@@ -59,7 +63,7 @@ class LossDetector:
     median_samples: int = 3
     min_vacuum_kpa: float = 5.0
     lost_fraction: float = 0.5
-    onset_fraction: float = 0.5
+    onset_fraction: float = 0.95
     confirm_s: float = 0.05
     k_sigma: float = 8.0
 
@@ -92,7 +96,7 @@ class LossDetector:
         p = np.asarray(p_kpa, dtype=float)
         if t.shape != p.shape or t.ndim != 1 or t.size < 3:
             raise ValueError(f"pressure trace: need matching 1-D arrays of ≥ 3 samples, {t.shape}")
-        pf = median_filter(p, size=self.median_samples, mode="nearest")
+        pf = median_filter(p, size=self.median_samples, mode="mirror")
         base = t < 0.0
         if np.count_nonzero(base) >= 3:
             base &= t >= t[base][-1] - self.baseline_s
@@ -115,13 +119,18 @@ class LossDetector:
         lam = (pf - p_hold) / rise  # 0 holding, 1 at the final (lost) level
         margin = self.k_sigma * sigma / rise
         level = float(np.clip(self.onset_fraction, margin, 1.0 - margin))
-        below = np.flatnonzero(lam < level)
-        if below.size == 0:  # lost from the first sample on
+        if first == 0:  # lost from the first sample on
             return LossDetection("failed", float(t[0]), p_hold, sigma, v0, p_end)
-        i = int(below[-1])
-        if i + 1 >= t.size:  # the trace ends below the level (cannot happen after the checks)
+        # the first time the level is reached after the final lost run begins; noise on the
+        # plateau later cannot move it
+        above = np.flatnonzero(lam[first - 1 :] >= level)
+        if above.size == 0:  # the rise never completes the level (cannot happen: p_end ≥ it)
             return LossDetection("held", math.nan, p_hold, sigma, v0, math.nan)
-        # linear interpolation of the crossing between samples i and i+1
+        k = first - 1 + int(above[0])
+        prev = np.flatnonzero(lam[:k] < level)
+        if prev.size == 0:
+            return LossDetection("failed", float(t[0]), p_hold, sigma, v0, p_end)
+        i = int(prev[-1])  # lam[i] < level <= lam[i + 1]: interpolate the crossing linearly
         frac = (level - lam[i]) / (lam[i + 1] - lam[i])
         t_loss = float(t[i] + frac * (t[i + 1] - t[i]))
         return LossDetection("failed", t_loss, p_hold, sigma, v0, p_end)
@@ -262,32 +271,10 @@ def detect_all(pressure: pd.DataFrame, lifts: pd.DataFrame, detector: LossDetect
     return lifts.merge(pd.DataFrame(rows), on="lift_id", how="left", validate="one_to_one")
 
 
-def detection_accuracy(
-    detections: pd.DataFrame, pressure_period_s: float, t_step_s: float
-) -> dict[str, Any] | None:
-    """Detection against the cell's truth (``truth_failed``, ``truth_t_fail_s``), or ``None``.
-
-    Reports the fraction of truly failed lifts detected within 2 pressure-sampling periods and
-    within 2 ``t_step``, the error distribution [s] (detected − true), misses, and how many held
-    lifts were labelled failed (must be 0)."""
-    if "truth_failed" not in detections or detections["truth_failed"].isna().all():
-        return None
-    d = detections[detections["truth_failed"].notna()]
-    truth = d["truth_failed"].astype(bool).to_numpy()
-    det = d["failed"].to_numpy(dtype=bool)
-    err = (d["t_loss_s"] - d["truth_t_fail_s"]).to_numpy()[truth & det]
-    n_fail = int(truth.sum())
-    within_p = int(np.sum(np.abs(err) <= 2 * pressure_period_s + 1e-9))
-    within_t = int(np.sum(np.abs(err) <= 2 * t_step_s + 1e-9))
+def _timing(err: np.ndarray, n: int, tolerances: dict[str, float]) -> dict[str, Any]:
     out: dict[str, Any] = {
-        "n_lifts_with_truth": len(d),
-        "n_true_failures": n_fail,
-        "n_true_held": int((~truth).sum()),
-        "held_labelled_failed": int(np.sum(~truth & det)),
-        "failures_missed": int(np.sum(truth & ~det)),
-        "pressure_period_s": pressure_period_s,
-        "within_2_pressure_periods": within_p / n_fail if n_fail else None,
-        "within_2_t_step": within_t / n_fail if n_fail else None,
+        f"within_{name}": (float(np.sum(np.abs(err) <= tol + 1e-9)) / n if n else None)
+        for name, tol in tolerances.items()
     }
     if err.size:
         out.update(
@@ -296,6 +283,49 @@ def detection_accuracy(
             error_min_s=float(err.min()),
             error_max_s=float(err.max()),
         )
+    return out
+
+
+def detection_accuracy(
+    detections: pd.DataFrame,
+    pressure_period_s: float,
+    t_step_s: float,
+    joint_period_s: float = 0.008,
+) -> dict[str, Any] | None:
+    """Detection against the cell's truth (``truth_failed``, ``truth_t_fail_s``, optional
+    ``truth_t_vent_s``), or ``None`` without truth.
+
+    Reports misses, held lifts labelled failed (must be 0) and, for the detected loss time
+    against the cell's separation time (``vs_separation``) and against the time all cups are
+    vented (``vs_venting``), the fraction within 2 pressure-sampling periods, 2 joint periods and
+    2 ``t_step``, and the error distribution [s] (detected − true)."""
+    if "truth_failed" not in detections or detections["truth_failed"].isna().all():
+        return None
+    d = detections[detections["truth_failed"].notna()]
+    truth = d["truth_failed"].astype(bool).to_numpy()
+    det = d["failed"].to_numpy(dtype=bool)
+    n_fail = int(truth.sum())
+    tolerances = {
+        "2_pressure_periods": 2 * pressure_period_s,
+        "2_joint_periods": 2 * joint_period_s,
+        "2_t_step": 2 * t_step_s,
+    }
+    out: dict[str, Any] = {
+        "n_lifts_with_truth": len(d),
+        "n_true_failures": n_fail,
+        "n_true_held": int((~truth).sum()),
+        "held_labelled_failed": int(np.sum(~truth & det)),
+        "failures_missed": int(np.sum(truth & ~det)),
+        "pressure_period_s": pressure_period_s,
+        "joint_period_s": joint_period_s,
+        "t_step_s": t_step_s,
+    }
+    err = (d["t_loss_s"] - d["truth_t_fail_s"]).to_numpy()[truth & det]
+    out["vs_separation"] = _timing(err[np.isfinite(err)], n_fail, tolerances)
+    if "truth_t_vent_s" in d and d["truth_t_vent_s"].notna().any():
+        err = (d["t_loss_s"] - d["truth_t_vent_s"]).to_numpy()[truth & det]
+        err = err[np.isfinite(err)]
+        out["vs_venting"] = _timing(err, n_fail, tolerances)
     return out
 
 

@@ -63,24 +63,37 @@ def parse_stage_times(lines: Iterable[tuple[float, str]]) -> dict[str, Any]:
     return {"stages": stages, "total_s": total}
 
 
-def timed_repro(args: list[str], cwd: Path | str = ".") -> dict[str, Any]:
-    """Run ``dvc repro ARGS`` in ``cwd``, echoing its output; the parsed stage times."""
+def timed_repro(
+    args: list[str], cwd: Path | str = ".", env: dict[str, str] | None = None, echo: bool = True
+) -> dict[str, Any]:
+    """Run ``dvc repro ARGS`` in ``cwd`` (environment ``env``), echoing its output to stderr if
+    ``echo``; the parsed stage times plus ``output`` (the last 200 lines). Raises
+    ``RuntimeError`` with the output's tail if DVC fails."""
     cmd = [sys.executable, "-m", "dvc", "repro", *args]
     start = time.monotonic()
     lines: list[tuple[float, str]] = [(start, "")]
     with subprocess.Popen(
-        cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1
+        cmd,
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        bufsize=1,
     ) as proc:
         assert proc.stdout is not None
         for line in proc.stdout:
             lines.append((time.monotonic(), line))
-            sys.stderr.write(line)
+            if echo:
+                sys.stderr.write(line)
         code = proc.wait()
     lines.append((time.monotonic(), ""))
+    tail = "".join(line for _, line in lines[-200:])
     if code != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed with exit code {code}")
+        raise RuntimeError(f"{' '.join(cmd)} failed with exit code {code}:\n{tail}")
     result = parse_stage_times(lines)
     result.update(
+        output=tail,
         command=" ".join(["dvc", "repro", *args]),
         cpus=os.cpu_count(),
         machine=f"{platform.machine()} {platform.processor() or platform.system()}".strip(),
@@ -96,6 +109,7 @@ def main(argv: list[str] | None = None) -> None:
     args, rest = parser.parse_known_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     result = timed_repro(rest)
+    result.pop("output")
     atomic_write_json(args.out, result)
     logger.info("total %.1f s; stage times written to %s", result["total_s"], args.out)
 

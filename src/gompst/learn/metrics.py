@@ -105,3 +105,16 @@ def classification_metrics(y_true: np.ndarray, p: np.ndarray, threshold: float =
         "ece": reliability_curve(y, p).expected_calibration_error,
         "confusion": {"tp": tp, "fp": fp, "fn": fn, "tn": tn},
     }
+
+
+def json_safe(obj):
+    """Copy of nested dicts/lists with NaN/inf floats replaced by None (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj

@@ -27,7 +27,7 @@ import pandas as pd
 import torch
 from torch import nn
 
-from gompst.learn.metrics import classification_metrics, reliability_curve
+from gompst.learn.metrics import classification_metrics, json_safe, reliability_curve
 from gompst.learn.mlp import SuctionMLP
 
 log = logging.getLogger(__name__)
@@ -293,7 +293,7 @@ def train_and_save(
             "std": [float(v) for v in result.module.input_std],
         },
         training_data_hash=file_hash(train_path),
-        metrics={"test": summary, "validation_loss": result.info["best_val_loss"]},
+        metrics=json_safe({"test": summary, "validation_loss": result.info["best_val_loss"]}),
         training={**result.info, **{k: v for k, v in config.__dict__.items() if k != "h"}},
     )
     card = save_model(weights_path, result.module, card)

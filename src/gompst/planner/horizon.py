@@ -13,7 +13,11 @@ Search strategy (counted in QP solves, reported by the planner):
    QP proves the linear constraints alone infeasible (one QP solve each), else geometrically
    (``H ← ⌈H · growth⌉``); the last failure and the first success bracket the answer.
 3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
-   trajectory of the nearest feasible horizon found so far (or of the last iterate).
+   trajectory of the smallest feasible horizon found so far (or of the last iterate).
+4. **Retry cold failures.** If the horizon just below the answer failed from a *cold* start
+   (no feasible trajectory to interpolate yet — the SQP may have stalled in a local minimum, e.g.
+   the arm threaded through an obstacle), it is solved once more warm-started from the feasible
+   solution above it, and the search continues downwards if it succeeds.
 
 Feasibility in ``H`` is assumed monotone (a motion that fits in ``H`` steps fits in ``H + 1``:
 waiting at the goal is allowed); the search returns the smallest horizon it *found* feasible.
@@ -111,9 +115,12 @@ def search_horizon(
     results: dict[int, object] = {}
     best_h: int | None = None
     warm: tuple[np.ndarray, int] | None = None
+    cold_failures: set[int] = set()
+    retried: set[int] = set()
 
     def attempt(h: int) -> bool:
         nonlocal best_h, warm
+        cold = best_h is None
         if best_h is not None:
             src = (results[best_h].x, best_h)
         else:
@@ -121,6 +128,10 @@ def search_horizon(
         res = solve_at(h, src[0], src[1])
         results[h] = res
         tried[h] = res.status
+        if cold and res.status not in ("feasible", "linear_infeasible"):
+            cold_failures.add(h)
+        else:
+            cold_failures.discard(h)
         if res.x is not None and res.status != "linear_infeasible":
             warm = (res.x, h)
         if res.feasible and (best_h is None or h < best_h):
@@ -153,10 +164,26 @@ def search_horizon(
                 hi_good = h
                 break
             lo_bad = h
-    while hi_good - lo_bad > 1:
-        mid = (hi_good + lo_bad) // 2
-        if attempt(mid):
-            hi_good = mid
-        else:
-            lo_bad = mid
+    while True:
+        while hi_good - lo_bad > 1:
+            mid = (hi_good + lo_bad) // 2
+            if attempt(mid):
+                hi_good = mid
+            else:
+                lo_bad = mid
+        if lo_bad < 1:
+            break
+        if lo_bad not in tried:  # below a horizon that a retry just proved feasible
+            if attempt(lo_bad):
+                hi_good, lo_bad = lo_bad, lo_bad - 1
+                continue
+            break
+        # A non-linear failure from a cold start (no feasible trajectory to start from) may be a
+        # local minimum of the SQP: retry it once from the neighbouring feasible solution.
+        if lo_bad in cold_failures and lo_bad not in retried:
+            retried.add(lo_bad)
+            if attempt(lo_bad):
+                hi_good, lo_bad = lo_bad, lo_bad - 1
+                continue
+        break
     return HorizonSearchResult(hi_good, results[hi_good], tried, h_max=h_max)

@@ -115,7 +115,8 @@ class PlannerSettings:
     pairs_per_waypoint: int = 3
     max_motion_time_s: float = 6.0
     horizon_growth: float = 1.2
-    capacity_block: int = 16
+    capacity_block: int = 8
+    suction_capacity_factor: float = 1.15
     solver: str = "CLARABEL"
     sqp: SQPSettings = field(default_factory=SQPSettings)
 
@@ -136,6 +137,7 @@ class PlannerSettings:
             ("max_motion_time_s", float),
             ("horizon_growth", float),
             ("capacity_block", int),
+            ("suction_capacity_factor", float),
             ("solver", str),
         ):
             if key in planner:
@@ -375,7 +377,8 @@ def plan(
     state: dict[str, Any] = {"qp": None}
     new_qps: list = []
     cols = [constraint_columns(c) for c in constraints]
-    guess_factor = 1.0 if suction is None else 1.3
+    guess_factor = 1.0 if suction is None else settings.suction_capacity_factor
+    linear_ok = {"min": h_max + 1}  # smallest horizon proven feasible for the linear part
 
     def qp_for(horizon: int):
         qp = state["qp"]
@@ -398,11 +401,30 @@ def plan(
     def solve_at(horizon: int, warm_x: np.ndarray | None, warm_h: int | None) -> SQPResult:
         qp = qp_for(horizon)
         n = qp.n
+        x0 = None
+        if constraints and (warm_x is None or horizon < linear_ok["min"]):
+            # The linear part alone (J-GOMP in free space) in the cheaper group-free QP: proves a
+            # too-short horizon infeasible in one small solve, and gives a cold start a
+            # dynamically consistent, minimum-acceleration initial trajectory.
+            lin = cache.get(QPStructure(n, (), settings.solver))
+            lin.set_problem(limits, start_q, goal_q, horizon)
+            lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
+            sol = lin.solve()
+            stats["qp_solves"] += 1
+            stats["qp_s"] += sol.solve_time_s
+            if not sol.ok:
+                status = "linear_infeasible" if "infeasible" in sol.status else "qp_failure"
+                log.info("H=%d: %s (linear QP: %s)", horizon, status, sol.status)
+                return SQPResult(status, None, float("inf"), 0, 1, f"linear QP: {sol.status}")
+            linear_ok["min"] = min(linear_ok["min"], horizon)
+            if warm_x is None:
+                x0 = sol.x
         qp.set_problem(limits, start_q, goal_q, horizon)
-        if warm_x is None:
-            x0 = _line_guess(start_q, goal_q, horizon, n, dt)
-        else:
-            x0 = interpolate_warm_start(warm_x, warm_h, horizon, n)
+        if x0 is None:
+            if warm_x is None:
+                x0 = _line_guess(start_q, goal_q, horizon, n, dt)
+            else:
+                x0 = interpolate_warm_start(warm_x, warm_h, horizon, n)
         res = run_sqp(qp, constraints, x0, trust_scale, settings.sqp)
         if res.status == "qp_failure" and warm_x is not None:
             # numerical trouble from the interpolated warm start: retry from the straight line

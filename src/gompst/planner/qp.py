@@ -2,15 +2,17 @@
 
 Decision variable ``X`` of shape (N, 18): row ``t`` is waypoint ``x_t = (q_t, q̇_t, q̈_t)`` in
 (rad, rad/s, rad/s²), ``N = N_cap`` the capacity of the compiled problem. A horizon ``H < N_cap``
-is imposed through a *tail mask* parameter: waypoints ``t ≥ H`` are pinned to the goal at rest,
-so a single compiled problem serves every horizon of the time search (the objective and all
+is imposed through the bound parameters: waypoints ``t ≥ H`` get lower = upper = the goal at rest
+(an equality through the bounds; a mask-times-variable equality instead would leave zero rows in
+the constraint matrix and slowed Clarabel down by ~40 %), so a single compiled problem serves every
+horizon of the time search (the objective and all
 constraints are trivially satisfied on the pinned tail). This is what makes the horizon search
 cheap: no re-compilation when ``H`` changes, and none inside the SQP loop.
 
 The QP at the current iterate ``X̄`` (all parameters, DPP):
 
     min  ½ w Σ_t ‖q̈_t‖² + μ Σ_g 1ᵀ σ_g
-    s.t. X_0 = x_start;  X_t = x_goal for tail t (mask);
+    s.t. X_0 = x_start;  X_t = x_goal for t ≥ H (through the bounds);
          q_{t+1} = q_t + q̇_t dt + ½ q̈_t dt²,   q̇_{t+1} = q̇_t + q̈_t dt      (t < N−1)
          lo ≤ X_t ≤ hi (joint position, velocity, acceleration boxes)
          |q̈_{t+1} − q̈_t| ≤ j_max dt                                          (jerk)
@@ -154,6 +156,8 @@ class TransportQP:
 
     def __init__(self, structure: QPStructure) -> None:
         self.structure = structure
+        #: keyword options passed to the solver on every solve (see ``planner.solver_options``)
+        self.solver_options: dict = {}
         n = structure.n_waypoints
         if n < 2:
             raise ValueError(f"the QP needs at least 2 waypoints, got {n}")
@@ -170,14 +174,11 @@ class TransportQP:
         self.lower = cp.Parameter((n, STATE_DIM), name="lower")
         self.upper = cp.Parameter((n, STATE_DIM), name="upper")
         self.start = cp.Parameter(STATE_DIM, name="start")
-        self.tail_mask = cp.Parameter((n, STATE_DIM), nonneg=True, name="tail_mask")
-        self.tail_goal = cp.Parameter((n, STATE_DIM), name="tail_goal")
         self.penalty = cp.Parameter(nonneg=True, name="penalty")
         self.weight = cp.Parameter(nonneg=True, name="objective_weight")
 
         cons = [
             X[0, :] == self.start,
-            cp.multiply(self.tail_mask, X) == self.tail_goal,
             X[1:, Q] == X[:-1, Q] + self.dt * X[:-1, QD] + self.dt2h * X[:-1, QDD],
             X[1:, QD] == X[:-1, QD] + self.dt * X[:-1, QDD],
             X - self.lower >= 0,
@@ -240,11 +241,8 @@ class TransportQP:
         self._hi = np.tile(hi, (n, 1))
         zeros = np.zeros(N_JOINTS)
         self.start.value = np.concatenate([start_q, zeros, zeros])
-        goal = np.concatenate([goal_q, zeros, zeros])
-        mask = np.zeros((n, STATE_DIM))
-        mask[horizon:, :] = 1.0
-        self.tail_mask.value = mask
-        self.tail_goal.value = mask * goal
+        self._tail = horizon
+        self._goal = np.concatenate([goal_q, zeros, zeros])
         self.weight.value = float(objective_weight)
         self.horizon = horizon
 
@@ -267,6 +265,8 @@ class TransportQP:
         empty = lower > upper
         lower[empty] = self._lo[empty]
         upper[empty] = self._hi[empty]
+        lower[self._tail :] = self._goal  # waypoints t >= H pinned to the goal at rest
+        upper[self._tail :] = self._goal
         self.lower.value = lower
         self.upper.value = upper
         self.penalty.value = float(penalty)
@@ -287,7 +287,7 @@ class TransportQP:
     def solve(self) -> QPSolution:
         """Solve with the current parameters. Never raises on solver failure: status says."""
         solver = self.structure.solver
-        kwargs: dict = {}
+        kwargs: dict = dict(self.solver_options)
         if solver == "OSQP":
             kwargs = {"warm_start": True, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True}
         t0 = time.perf_counter()

@@ -8,7 +8,10 @@ violations):
 
 - ratio ≥ ``accept_ratio`` → accept; ratio ≥ ``grow_ratio`` → Δ ← min(Δ·grow, Δ_max);
 - otherwise reject and Δ ← Δ·shrink;
-- when the predicted decrease is negligible or Δ < Δ_min: if the constraints hold we are done,
+- when the predicted decrease is negligible, Δ < Δ_min, or the worst violation is *crawling*
+  (not below ``stall_ratio`` × its value ``stall_window`` iterations ago; the non-smooth
+  collision distances make a collapsed trust region creep for many iterations): if the
+  constraints hold we are done,
   else μ ← μ·``penalty_growth`` — unless ``penalty_max`` is reached or the worst violation did not
   drop below ``stall_ratio`` × its value at the start of this penalty level (a local minimum of
   the violation, e.g. an arm threaded through a box): then the horizon is declared infeasible.
@@ -59,7 +62,8 @@ class SQPSettings:
     improvement_tol: float = 1e-5
     projection_trust: float = 1e3
     projection_trust_retry: float = 10.0
-    stall_ratio: float = 0.98
+    stall_ratio: float = 0.95
+    stall_window: int = 5
     stop_when_feasible: bool = True
 
 
@@ -184,6 +188,7 @@ def run_sqp(
     trust = settings.trust_initial
     iterations = 0
     level_start_violation = viol_max
+    history = [viol_max]  # worst violation after each iteration of the current penalty level
     if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
         return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
 
@@ -221,9 +226,12 @@ def run_sqp(
                     trust = min(trust * settings.trust_grow, settings.trust_max)
                 if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
                     return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
-                continue
-            trust *= settings.trust_shrink
-            if trust >= settings.trust_min:
+            else:
+                trust *= settings.trust_shrink
+            history.append(viol_max)
+            w = settings.stall_window
+            crawling = len(history) > w and history[-1] > settings.stall_ratio * history[-1 - w]
+            if trust >= settings.trust_min and not crawling:
                 continue
         # Converged for this penalty (model predicts no progress, or the trust box collapsed).
         if viol_max <= settings.constraint_tol:
@@ -244,6 +252,7 @@ def run_sqp(
             )
         penalty *= settings.penalty_growth
         level_start_violation = viol_max
+        history = [viol_max]
         trust = max(trust, settings.trust_initial)
         merit = smooth(x) + penalty * _violation_sum(values)
     if viol_max <= settings.constraint_tol:

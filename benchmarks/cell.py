@@ -1,0 +1,86 @@
+"""Virtual-cell speed: simulated seconds per wall second, and lifts per second in a batch.
+
+    python benchmarks/cell.py [--lifts 24]
+
+Prints one line per figure and a JSON summary as the last line. Runs on one core (the cell is
+single-threaded); numbers depend on the machine's load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from gompst.cell.calibration import static_hold
+from gompst.cell.lift import LiftRequest, LiftRunner
+from gompst.config import REPO_ROOT, load_params
+from gompst.robot.model import load_robot
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--lifts", type=int, default=24)
+    args = parser.parse_args()
+    params = load_params(REPO_ROOT / "params.yaml")
+    robot = load_robot(params.robot, params.gripper)
+    runner = LiftRunner.from_params(robot, params)
+    for angle in (0.0, 30.0, 45.0, 60.0, 90.0):  # warm the IK-path and scene caches
+        runner.joint_path(angle)
+    runner.scene(1.5)
+    static_hold(runner, 1.5, 0.0, 0.1)
+
+    # a slow lift whose run (settle + motion + hold) lasts about 2 s of simulated time
+    req = LiftRequest(1.5, 0.0, 1.2, 12.0, seed=0)
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        res = runner.run(req, keep_record=True)
+        best = min(best, time.perf_counter() - t0)
+    sim_s = float(res.record.truth_t[-1] + runner.cell.timestep_s)
+    rt = sim_s / best
+    print(f"one lift: {sim_s:.2f} s simulated in {best:.3f} s wall -> {rt:.1f}x real time")
+
+    rng = np.random.default_rng(0)
+    masses = [float(m) for m in params.object.train_masses_kg]
+    requests = [
+        LiftRequest(
+            float(rng.choice(masses)),
+            float(rng.choice([0.0, 30.0, 45.0, 60.0, 90.0])),
+            float(rng.uniform(3.0, 30.0)),
+            float(rng.choice([50.0, 150.0, 500.0, 2000.0])),
+            seed=k,
+        )
+        for k in range(args.lifts)
+    ]
+    t0 = time.perf_counter()
+    sim_total = 0.0
+    failed = 0
+    for r in requests:
+        out = runner.run(r, keep_record=True)
+        sim_total += float(out.record.truth_t[-1])
+        failed += out.failed
+    wall = time.perf_counter() - t0
+    rate = len(requests) / wall
+    print(
+        f"batch: {len(requests)} lifts ({failed} failed, {sim_total:.1f} s simulated) in "
+        f"{wall:.2f} s -> {rate:.2f} lifts/s on one core"
+    )
+    print(
+        json.dumps(
+            {
+                "lift_sim_s": round(sim_s, 3),
+                "lift_wall_s": round(best, 4),
+                "real_time_factor": round(rt, 2),
+                "batch_lifts": len(requests),
+                "batch_wall_s": round(wall, 3),
+                "lifts_per_s_one_core": round(rate, 3),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,311 @@
+"""DVC stage ``cell_calibration``: evidence that the nominal virtual cell behaves as required.
+
+Runs the cell (issue 3, properties 1–6) and writes ``results/cell/calibration.json`` and the
+figures ``results/cell/{lifts,boundary,pressure_lead,history,seeds}.png``. Reads ``params.yaml``
+(groups ``cell``, ``object``, ``robot``, ``gripper``). Usage::
+
+    python stages/cell_calibration.py [--params params.yaml] [--out results/cell] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import logging
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from gompst.cell.calibration import (  # noqa: E402
+    failure_boundary,
+    pressure_lead,
+    pull_test,
+    pulse,
+    static_hold,
+)
+from gompst.cell.lift import LiftRequest, LiftRunner  # noqa: E402
+from gompst.config import load_params  # noqa: E402
+from gompst.io import atomic_path, atomic_write_json  # noqa: E402
+from gompst.robot.model import load_robot  # noqa: E402
+
+log = logging.getLogger("cell_calibration")
+
+SLOW = (2.0, 20.0)
+FASTEST = (40.0, 2000.0)
+ANGLES = (0.0, 45.0, 90.0)
+BOUNDARY_MASSES = (1.3, 1.5, 1.7, 2.0)
+BOUNDARY_J = (50.0, 150.0, 500.0, 2000.0)
+A_GRID = np.array([2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 18, 20, 24, 28, 32, 36, 40], dtype=float)
+DPI = 90
+
+
+def _save(fig, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=DPI, format="png")
+    plt.close(fig)
+
+
+def static_holds(runner: LiftRunner, masses, hold_s: float) -> dict:
+    """Property 1: static holds of ``hold_s`` at 0/45/90° for every mass (nominal cell)."""
+    out = []
+    for mass in masses:
+        for angle in ANGLES:
+            rec = static_hold(runner, mass, angle, hold_s)
+            out.append(
+                {
+                    "mass_kg": mass,
+                    "angle_deg": angle,
+                    "held": not rec.failed,
+                    "t_fail_s": rec.t_separation_s,
+                    "max_displacement_mm": round(1e3 * float(rec.separation_m.max()), 3),
+                    "end_cup_vacuum_kpa": round((101.325e3 - rec.cup_pa[-1].mean()) / 1e3, 3),
+                }
+            )
+            log.info("static hold %.1f kg %3.0f deg: %s", mass, angle, out[-1]["held"])
+    return {"hold_s": hold_s, "runs": out, "all_held": all(r["held"] for r in out)}
+
+
+def slow_and_fast(runner: LiftRunner, out_dir: Path) -> dict:
+    """Property 2: slow lift holds, the fastest lift fails, at 0° and 90°, 1.3 kg (nominal
+    seed 0 plus 4 randomised trials)."""
+    fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True)
+    result = {}
+    for col, angle in enumerate((0.0, 90.0)):
+        rows = []
+        for label, (a, j) in (("slow", SLOW), ("fastest", FASTEST)):
+            outcomes = []
+            for seed in range(5):
+                res = runner.run(LiftRequest(1.3, angle, a, j, seed), keep_record=seed == 0)
+                outcomes.append(res.failed)
+                if seed == 0:
+                    rec = res.record
+                    sf = np.linalg.norm(rec.specific_force_tool, axis=1)
+                    axes[0, col].plot(rec.joint_t, sf, label=f"{label} a={a:g} j={j:g}")
+                    axes[1, col].plot(rec.pressure_t, rec.pressure_pa / 1e3, label=label)
+                    if res.failed:
+                        for ax in axes[:, col]:
+                            ax.axvline(res.t_fail_s, color="k", ls=":", lw=1)
+            rows.append(
+                {
+                    "label": label,
+                    "a_max": a,
+                    "j_max": j,
+                    "failed": outcomes,
+                    "saturated_steps_seed0": int(
+                        runner.run(LiftRequest(1.3, angle, a, j, 0)).saturated_steps
+                    ),
+                }
+            )
+        result[f"{angle:g}deg"] = rows
+        axes[0, col].set_title(f"1.3 kg, grasp angle {angle:g}°")
+        axes[1, col].set_xlabel("time [s]")
+    axes[0, 0].set_ylabel("‖specific force‖ [m/s²]")
+    axes[1, 0].set_ylabel("sensed manifold p [kPa abs]")
+    axes[0, 0].legend(fontsize=7)
+    axes[1, 0].legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, out_dir / "lifts.png")
+    ok = all(
+        not any(r["failed"]) if r["label"] == "slow" else all(r["failed"])
+        for rows in result.values()
+        for r in rows
+    )
+    return {"runs": result, "slow_holds_fastest_fails": ok}
+
+
+def boundary(runner: LiftRunner, out_dir: Path, masses, j_values) -> tuple[dict, list]:
+    """Property 3: smallest failing a_max per (mass, angle, j_max), nominal-seed cell."""
+    table = []
+    failing = []
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8), sharey=True)
+    for col, angle in enumerate((0.0, 90.0)):
+        for mass in masses:
+            a_fail = []
+            for j in j_values:
+                a = failure_boundary(runner, mass, angle, j, A_GRID, seed=0)
+                a_fail.append(a)
+                table.append({"mass_kg": mass, "angle_deg": angle, "j_max": j, "a_fail": a})
+                if a is not None:
+                    failing.append(LiftRequest(mass, angle, a, j, 0))
+                log.info("boundary %.1f kg %2.0f deg j=%g: a_fail=%s", mass, angle, j, a)
+            y = [np.nan if a is None else a for a in a_fail]
+            axes[col].plot(j_values, y, "o-", label=f"{mass:g} kg")
+        axes[col].set_xscale("log")
+        axes[col].set_xlabel("j_max [m/s³]")
+        axes[col].set_title(f"grasp angle {angle:g}° (lowest failing a_max)")
+    axes[0].set_ylabel("a_max at failure [m/s²]")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, out_dir / "boundary.png")
+    monotone = True
+    for angle in (0.0, 90.0):
+        for j in j_values:
+            vals = [
+                r["a_fail"]
+                for r in table
+                if r["angle_deg"] == angle and r["j_max"] == j
+            ]
+            vals = [np.inf if v is None else v for v in vals]  # masses ascending
+            monotone &= all(b <= a for a, b in zip(vals, vals[1:], strict=False))
+    return {"a_grid": A_GRID.tolist(), "table": table, "monotone_in_mass": bool(monotone)}, failing
+
+
+def leads(runner: LiftRunner, out_dir: Path, requests: list[LiftRequest]) -> dict:
+    """Property 4: sensed 10 % vacuum drop before the true separation, at the boundary."""
+    rows = []
+    for req in requests:
+        res = runner.run(req, keep_record=True)
+        lead = pressure_lead(res.record)
+        rows.append(
+            {
+                "mass_kg": req.mass_kg,
+                "angle_deg": req.grasp_angle_deg,
+                "a_max": req.a_max,
+                "j_max": req.j_max,
+                "lead_ms": None if lead.lead_s is None else round(1e3 * lead.lead_s, 1),
+            }
+        )
+    values = np.array([r["lead_ms"] for r in rows if r["lead_ms"] is not None], dtype=float)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for angle, marker in ((0.0, "o"), (90.0, "s")):
+        sel = [r for r in rows if r["angle_deg"] == angle and r["lead_ms"] is not None]
+        ax.scatter(
+            [r["j_max"] for r in sel],
+            [r["lead_ms"] for r in sel],
+            marker=marker,
+            label=f"{angle:g}°",
+        )
+    ax.axhline(30.0, color="k", ls=":", lw=1)
+    ax.set_xscale("log")
+    ax.set_xlabel("j_max of the boundary lift [m/s³]")
+    ax.set_ylabel("drop-to-separation lead [ms]")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, out_dir / "pressure_lead.png")
+    return {
+        "runs": rows,
+        "n": int(len(values)),
+        "median_ms": float(np.median(values)) if len(values) else None,
+        "min_ms": float(values.min()) if len(values) else None,
+        "fraction_at_least_30ms": float(np.mean(values >= 30.0)) if len(values) else None,
+        "all_have_a_drop": bool(len(values) == len(rows)),
+    }
+
+
+def history(runner: LiftRunner, out_dir: Path) -> dict:
+    """Property 5: a short pull of the same peak is survived; a sustained one fails."""
+    mass, angle, peak, ramp = 1.3, 0.0, 30.0, 0.02
+    runs = {}
+    fig, axes = plt.subplots(3, 1, figsize=(6.5, 6), sharex=True)
+    for label, width in (("short", 0.02), ("sustained", 0.4)):
+        load = pulse(peak, 0.35, width, ramp)
+        rec = pull_test(runner, mass, angle, load, duration_s=0.9)
+        runs[label] = {
+            "plateau_s": width,
+            "ramp_s": ramp,
+            "peak_n": peak,
+            "failed": rec.failed,
+            "t_fail_s": rec.t_separation_s,
+            "min_manifold_vacuum_kpa": round((101.325e3 - rec.manifold_pa.max()) / 1e3, 3),
+        }
+        t = rec.truth_t
+        axes[0].plot(t, [load(x) for x in t], label=f"{label} ({2 * ramp + width:.2f} s)")
+        axes[1].plot(t, (101.325e3 - rec.manifold_pa) / 1e3, label=label)
+        axes[2].plot(t, 1e3 * rec.separation_m, label=label)
+    axes[0].set_ylabel("extra pull [N]")
+    axes[1].set_ylabel("manifold vacuum [kPa]")
+    axes[2].set_ylabel("block displacement [mm]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].set_ylim(0, 15)
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("1.3 kg, top-down: pull of the same peak, short vs sustained")
+    fig.tight_layout()
+    _save(fig, out_dir / "history.png")
+    return {"runs": runs, "short_survived_sustained_failed": (not runs["short"]["failed"])
+            and runs["sustained"]["failed"]}  # fmt: skip
+
+
+def seeds(runner: LiftRunner, out_dir: Path, n: int) -> dict:
+    """Property 6: identical logs for one seed; different seeds differ, within the ranges."""
+    req = LiftRequest(1.5, 45.0, 8.0, 150.0, seed=11)
+    digests = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(2):
+            d = runner.run(req, Path(tmp) / str(k)).log_dir
+            h = hashlib.sha256()
+            for name in ("meta.json", "joints.csv", "pressure.csv", "truth.json", "truth.npz"):
+                h.update((d / name).read_bytes())
+            digests.append(h.hexdigest())
+    vac, mu = [], []
+    for seed in range(n):
+        ph = runner.cell.sample_trial(np.random.default_rng(seed))
+        vac.append(ph.ejector_vacuum_pa / 1e3)
+        mu.append(ph.friction_mu)
+    statics = []
+    for seed in range(min(n, 12)):
+        rec = static_hold(runner, 1.5, 0.0, 0.05, runner.cell.sample_trial(np.random.default_rng(seed)))
+        statics.append((101.325e3 - float(rec.manifold_pa[-1])) / 1e3)
+    fig, axes = plt.subplots(1, 3, figsize=(9, 2.8))
+    axes[0].hist(vac, bins=12)
+    axes[0].set_xlabel("ejector vacuum [kPa]")
+    axes[1].hist(mu, bins=12)
+    axes[1].set_xlabel("lip friction μ")
+    axes[2].hist(statics, bins=8)
+    axes[2].set_xlabel("static manifold vacuum [kPa]")
+    fig.tight_layout()
+    _save(fig, out_dir / "seeds.png")
+    r_v, r_m = runner.cell.ejector_vacuum_kpa, runner.cell.friction_mu
+    return {
+        "same_seed_identical": digests[0] == digests[1],
+        "digest": digests[0],
+        "vacuum_kpa_range": [min(vac), max(vac)],
+        "friction_range": [min(mu), max(mu)],
+        "within_ranges": bool(
+            r_v.low <= min(vac) and max(vac) <= r_v.high and r_m.low <= min(mu) and max(mu) <= r_m.high
+        ),
+        "static_manifold_vacuum_kpa": [round(v, 3) for v in statics],
+        "seeds_differ": len({round(v, 6) for v in statics}) == len(statics),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"))
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--quick", action="store_true", help="short holds, coarse boundary")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    params = load_params(args.params)
+    out_dir = args.out or Path(params.paths.results) / "cell"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    robot = load_robot(params.robot, params.gripper)
+    runner = LiftRunner.from_params(robot, params)
+    t0 = time.perf_counter()
+    masses = [float(m) for m in params.object.all_masses_kg]
+    report = {
+        "command": "python stages/cell_calibration.py" + (" --quick" if args.quick else ""),
+        "property_1_static_hold": static_holds(runner, masses, 1.0 if args.quick else 10.0),
+        "property_2_slow_vs_fastest": slow_and_fast(runner, out_dir),
+    }
+    b_masses = BOUNDARY_MASSES[::3] if args.quick else BOUNDARY_MASSES
+    b_j = BOUNDARY_J[::3] if args.quick else BOUNDARY_J
+    report["property_3_boundary"], failing = boundary(runner, out_dir, b_masses, b_j)
+    report["property_4_pressure_lead"] = leads(runner, out_dir, failing)
+    report["property_5_history"] = history(runner, out_dir)
+    report["property_6_seeds"] = seeds(runner, out_dir, 200)
+    report["wall_time_s"] = round(time.perf_counter() - t0, 1)
+    atomic_write_json(out_dir / "calibration.json", report)
+    log.info("wrote %s in %.0f s", out_dir / "calibration.json", report["wall_time_s"])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

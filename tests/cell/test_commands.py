@@ -1,0 +1,73 @@
+"""``gompst lift`` and ``gompst execute``: JSON payloads and exit codes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gompst.cli import main
+from gompst.config import REPO_ROOT
+from gompst.planner.trajectory import Trajectory
+
+PROBLEM = REPO_ROOT / "conf" / "problem" / "files" / "transport_0.8m.yaml"
+
+
+def _last_json(capsys):
+    out = capsys.readouterr().out.strip().splitlines()
+    return json.loads(out[-1])
+
+
+def test_lift_command_writes_a_log(tmp_path, capsys):
+    code = main(
+        ["lift", "--mass", "1.5", "--angle-deg", "30", "--a-max", "4", "--j-max", "40",
+         "--seed", "2", "--log-dir", str(tmp_path)]
+    )  # fmt: skip
+    payload = _last_json(capsys)
+    assert code == 0
+    assert payload["failed"] is False and payload["t_fail_s"] is None
+    assert payload["peak_specific_force"] > 9.0
+    assert (tmp_path / payload["log_dir"].split("/")[-1] / "joints.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["--mass", "7", "--angle-deg", "0", "--a-max", "4", "--j-max", "40"], "mass_kg"),
+        (["--mass", "1.3", "--angle-deg", "95", "--a-max", "4", "--j-max", "40"], "grasp_angle"),
+        (["--mass", "1.3", "--angle-deg", "0", "--a-max", "-4", "--j-max", "40"], "a_max"),
+    ],
+)
+def test_lift_bad_input_exit_2(argv, field, capsys):
+    assert main(["lift", *argv]) == 2
+    assert field in capsys.readouterr().err
+
+
+def test_execute_command(tmp_path, robot, capsys):
+    from gompst.experiments.problems import load_problem
+
+    problem = load_problem(PROBLEM)
+    q = np.tile(problem.start_q, (6, 1))
+    Trajectory(0.024, q, np.zeros_like(q), np.zeros_like(q)).save(tmp_path / "t.npz")
+    code = main(
+        ["execute", "--traj", str(tmp_path / "t.npz"), "--problem", str(PROBLEM),
+         "--mass", "1.3", "--trials", "2", "--seed", "1"]
+    )  # fmt: skip
+    payload = _last_json(capsys)
+    assert code == 0
+    assert payload["trials"] == 2 and payload["successes"] == 2 and payload["collisions"] == 0
+    assert [o["outcome"] for o in payload["outcomes"]] == ["held", "held"]
+    # joint limits violated -> exit 2 naming the field
+    q[2, 2] = 3.5
+    Trajectory(0.024, q, np.zeros_like(q), np.zeros_like(q)).save(tmp_path / "bad.npz")
+    code = main(
+        ["execute", "--traj", str(tmp_path / "bad.npz"), "--problem", str(PROBLEM), "--mass", "1.3"]
+    )
+    assert code == 2
+    assert "'q': waypoint 2 joint 2" in capsys.readouterr().err
+    code = main(
+        ["execute", "--traj", str(tmp_path / "nope.npz"), "--problem", str(PROBLEM), "--mass", "1"]
+    )
+    assert code == 2
+    assert "not found" in capsys.readouterr().err

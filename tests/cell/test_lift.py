@@ -1,0 +1,107 @@
+"""The data-collection lift: straight vertical path, Ruckig timing, raw logs, determinism."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gompst.cell.lift import CellInputError, LiftRequest, grasp_rotation, ruckig_profile
+from gompst.data.rawlog import read_raw_log
+
+SLOW = (2.0, 20.0)
+FASTEST = (40.0, 2000.0)  # beyond what the UR5 can track cleanly: its fastest lift
+
+
+@pytest.mark.parametrize("angle", [0.0, 45.0, 90.0])
+def test_joint_path_is_a_vertical_line_at_the_grasp_angle(runner, robot, angle):
+    path = runner.joint_path(angle)
+    start = runner.cell.lift.start(angle)
+    rot = grasp_rotation(angle)
+    assert rot[:, 2] @ np.array([0.0, 0.0, -1.0]) == pytest.approx(np.cos(np.deg2rad(angle)))
+    for s in np.linspace(0.0, runner.cell.lift.height_m, 13):
+        pose = robot.tool_pose(path(s))
+        assert np.allclose(pose.translation, start + [0.0, 0.0, s], atol=2e-5)
+        assert np.allclose(pose.rotation, rot, atol=1e-4)
+
+
+def test_setpoints_follow_the_ruckig_profile(runner, robot):
+    req = LiftRequest(1.5, 30.0, 8.0, 150.0, seed=0)
+    sp = runner.setpoints(req)
+    v_max = runner.path_speed_limit(30.0)
+    s, sd, sdd = ruckig_profile(runner.cell.lift.height_m, v_max, 8.0, 150.0, sp.period_s)
+    assert np.max(np.abs(sdd)) <= 8.0 + 1e-9 and np.max(np.abs(sd)) <= v_max + 1e-9
+    assert np.all(np.abs(sp.qd) <= 0.96 * robot.qd_max)
+    # joint velocities are the time derivative of joint positions (central differences)
+    fd = (sp.q[2:] - sp.q[:-2]) / (2 * sp.period_s)
+    assert np.allclose(fd, sp.qd[1:-1], atol=0.02)
+    assert np.allclose(sp.qd[[0, -1]], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("angle", [0.0, 90.0])
+def test_slow_lift_holds_and_the_fastest_fails_for_1_3_kg(runner, angle):
+    """Issue 3 property 2 (three randomised trials each)."""
+    for seed in range(3):
+        slow = runner.run(LiftRequest(1.3, angle, *SLOW, seed=seed))
+        assert not slow.failed and slow.t_fail_s is None
+        assert slow.saturated_steps == 0
+        fast = runner.run(LiftRequest(1.3, angle, *FASTEST, seed=seed))
+        assert fast.failed and fast.t_fail_s is not None
+        assert fast.peak_specific_force > slow.peak_specific_force
+
+
+def test_same_seed_same_bytes_different_seed_differs(runner, tmp_path):
+    """Issue 3 property 6."""
+    req = LiftRequest(1.7, 60.0, 12.0, 300.0, seed=4)
+    a = runner.run(req, tmp_path / "a").log_dir
+    b = runner.run(req, tmp_path / "b").log_dir
+    for name in ("meta.json", "joints.csv", "pressure.csv", "truth.json", "truth.npz"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    c = runner.run(LiftRequest(1.7, 60.0, 12.0, 300.0, seed=5), tmp_path / "c").log_dir
+    assert (a / "pressure.csv").read_bytes() != (c / "pressure.csv").read_bytes()
+    log_a, log_c = read_raw_log(a), read_raw_log(c)
+    static_a = log_a.p_kpa[log_a.t_pressure_s < 0.2]
+    static_c = log_c.p_kpa[log_c.t_pressure_s < 0.2]
+    # different seeds: different cells, both inside the configured vacuum range
+    vac = runner.cell.ejector_vacuum_kpa
+    for static in (static_a, static_c):
+        gauge = 101.325 - np.median(static)
+        assert 0.4 * vac.low < gauge < vac.high
+    assert abs(np.median(static_a) - np.median(static_c)) > 0.05
+
+
+def test_raw_log_contents_and_truth(runner, tmp_path):
+    res = runner.run(LiftRequest(2.0, 0.0, 30.0, 1000.0, seed=1), tmp_path)
+    log = read_raw_log(res.log_dir)
+    assert log.meta.source == "cell" and log.meta.seed == 1 and log.meta.mass_kg == 2.0
+    assert np.allclose(np.diff(log.t_joint_s), 0.008)
+    rate = 1.0 / np.median(np.diff(log.t_pressure_s))
+    assert rate == pytest.approx(166.7, rel=0.01)
+    truth = json.loads((res.log_dir / "truth.json").read_text())
+    assert truth["failed"] is res.failed is True
+    assert truth["t_fail_s"] == pytest.approx(res.t_fail_s)
+    with np.load(res.log_dir / "truth.npz") as npz:
+        assert npz["specific_force"].shape == (len(log.t_joint_s), 3)
+        at_rest = npz["specific_force"][npz["timestamp"] < 0.2]
+        assert np.allclose(at_rest, [0.0, 0.0, -9.81], atol=0.05)  # top-down: s_z = -g
+    assert log.meta.t_motion_start_s == pytest.approx(runner.cell.settle_s)
+
+
+@pytest.mark.parametrize(
+    ("field", "kwargs"),
+    [
+        ("mass_kg", {"mass_kg": 0.0}),
+        ("mass_kg", {"mass_kg": float("nan")}),
+        ("grasp_angle_deg", {"grasp_angle_deg": 91.0}),
+        ("grasp_angle_deg", {"grasp_angle_deg": -1.0}),
+        ("a_max", {"a_max": 0.0}),
+        ("j_max", {"j_max": -5.0}),
+        ("seed", {"seed": -1}),
+    ],
+)
+def test_bad_lift_request_names_the_field(runner, field, kwargs):
+    base = {"mass_kg": 1.3, "grasp_angle_deg": 0.0, "a_max": 5.0, "j_max": 50.0, "seed": 0}
+    base.update(kwargs)
+    with pytest.raises(CellInputError, match=field):
+        runner.run(LiftRequest(**base))

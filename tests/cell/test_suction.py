@@ -1,0 +1,104 @@
+"""The lumped suction model: friction cone, force balance, pneumatics, leaks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gompst.cell.simulate import _steady_pressures
+from gompst.cell.suction import SuctionModel
+
+
+@pytest.fixture()
+def model(robot, cell):
+    gs = robot.gripper
+    return SuctionModel(cell.nominal(), gs.cup_positions_tool, gs.cup_area_m2)
+
+
+def _random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_friction_cone_and_vacuum_force_for_random_states(model):
+    """Tangential lip force never exceeds μ·N; axial force is N minus the vacuum pull."""
+    rng = np.random.default_rng(11)
+    ph = model.ph
+    for _ in range(200):
+        rot_t = _random_rotation(rng)
+        pos_t = rng.normal(size=3)
+        p_cup = rng.uniform(model.p_ult, model.p_atm, 4)
+        state = model.initial_state(model.cups, p_cup[0], model.p_atm)
+        state.p_cup = p_cup
+        # block displaced from the lips by random compression/shear, both in the tool frame
+        offset_tool = rng.normal(scale=[1.5e-3, 1.5e-3, 1e-3])
+        rot_b = rot_t
+        pos_b = pos_t + rot_t @ offset_tool
+        state.delta_prev = None
+        forces, points = model.forces(state, rot_t, pos_t, rot_b, pos_b, ph.timestep_s)
+        f_tool = forces @ rot_t
+        shear = np.linalg.norm(f_tool[:, :2], axis=1)
+        assert np.all(shear <= ph.friction_mu * state.normal_force + 1e-9)
+        vac = (model.p_atm - p_cup) * model.area
+        assert np.allclose(f_tool[:, 2], state.normal_force - vac)
+        assert np.all(state.normal_force >= 0.0)
+        assert np.allclose(points, pos_b + model.cups @ rot_b.T)
+        assert np.all(state.leak_area >= ph.base_leak_m2 - 1e-15)
+        assert np.all(state.leak_area <= ph.max_leak_m2 + 1e-15)
+
+
+def test_leak_grows_as_the_lip_unloads(model):
+    ph = model.ph
+    rot = np.eye(3)
+    areas = []
+    for comp in np.linspace(1.5e-3, -0.2e-3, 12):
+        state = model.initial_state(model.cups, model.p_atm, model.p_atm)
+        state.peel_area = np.zeros(4)
+        for _ in range(400):  # let the viscoelastic peel settle
+            model.forces(state, rot, np.zeros(3), rot, np.array([0, 0, -comp]), ph.timestep_s)
+        areas.append(state.leak_area[0])
+    assert np.all(np.diff(areas) >= -1e-15)
+    assert areas[0] == pytest.approx(ph.base_leak_m2)
+    assert areas[-1] == pytest.approx(ph.max_leak_m2)
+
+
+def test_implicit_pneumatics_agree_with_fine_explicit_integration(model):
+    """The linearised implicit step (1 ms) tracks a 1 µs explicit reference of the same ODE."""
+    ph = model.ph
+    area = np.array([ph.base_leak_m2, 0.5e-6, 2e-6, ph.base_leak_m2])
+    implicit = model.initial_state(model.cups, model.p_atm - 20e3, model.p_atm - 21e3)
+    implicit.leak_area = area.copy()
+    ref_c = np.full(4, model.p_atm - 20e3)
+    ref_m = model.p_atm - 21e3
+    g = ph.tube_conductance_m3_s_pa
+    h = 1e-6
+    for _ in range(60):
+        model.step_pneumatics(implicit, 1e-3)
+        for _ in range(1000):
+            q_leak = model._leak_flow(ref_c, area)[0]
+            tube = g * (ref_c - ref_m)
+            q_gen = model.gen_slope * max(ref_m - model.p_ult, 0.0)
+            ref_c = ref_c + h * model.p_atm / ph.cup_volume_m3 * (q_leak - tube)
+            ref_m = ref_m + h * model.p_atm / ph.manifold_volume_m3 * (tube.sum() - q_gen)
+    assert np.allclose(implicit.p_cup, ref_c, atol=150.0)  # Pa, after 60 ms
+    assert implicit.p_manifold == pytest.approx(ref_m, abs=150.0)
+
+
+def test_static_hold_pressure_is_the_pneumatic_steady_state(model):
+    p_cup, p_man = _steady_pressures(model)
+    state = model.initial_state(model.cups, model.p_atm, model.p_atm)
+    for _ in range(3000):
+        model.step_pneumatics(state, 1e-3)
+    assert np.allclose(state.p_cup, p_cup, atol=5.0)
+    assert state.p_manifold == pytest.approx(p_man, abs=5.0)
+    gauge_kpa = (model.p_atm - p_cup) / 1e3
+    assert 15.0 < gauge_kpa < 40.0  # a weak ejector with leaky seals (DESIGN §6)
+    assert model.p_ult < p_man < p_cup < model.p_atm
