@@ -95,6 +95,7 @@ stages:
     params:
       - label
       - ingest.pressure_rate_hz
+      - ingest.joint_rate_hz
       - paths.interim
       - paths.processed
       - paths.results
@@ -293,6 +294,13 @@ stages:
       - experiment.workers
       - planner.t_step_s
       - planner.collision_margin_m
+      - planner.pairs_per_waypoint
+      - planner.max_motion_time_s
+      - planner.horizon_growth
+      - planner.capacity_block
+      - planner.suction_capacity_factor
+      - planner.solver
+      - planner.sqp
       - robot
       - gripper
       - object

@@ -182,12 +182,11 @@ collect:
   n_a: 12
   n_j: 12
   spacing: log
-  passes: 5
+  passes: 4
   max_lifts_per_walk: null
   workers: 2
   seed: 20230601
 ingest:
-  schema_version: 1
   joint_rate_hz: 125.0
   pressure_rate_hz: 167.0
   raw_roots:

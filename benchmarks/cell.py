@@ -34,14 +34,18 @@ def main() -> None:
 
     # a slow lift whose run (settle + motion + hold) lasts about 2 s of simulated time
     req = LiftRequest(1.5, 0.0, 1.2, 12.0, seed=0)
-    best = np.inf
+    best, best_cpu = np.inf, np.inf
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = runner.run(req, keep_record=True)
         best = min(best, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
     sim_s = float(res.record.truth_t[-1] + runner.cell.timestep_s)
-    rt = sim_s / best
-    print(f"one lift: {sim_s:.2f} s simulated in {best:.3f} s wall -> {rt:.1f}x real time")
+    rt, rt_cpu = sim_s / best, sim_s / best_cpu
+    print(
+        f"one lift: {sim_s:.2f} s simulated in {best:.3f} s wall ({best_cpu:.3f} s CPU) -> "
+        f"{rt:.1f}x real time wall, {rt_cpu:.1f}x per CPU second"
+    )
 
     rng = np.random.default_rng(0)
     masses = [float(m) for m in params.object.train_masses_kg]
@@ -55,18 +59,19 @@ def main() -> None:
         )
         for k in range(args.lifts)
     ]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim_total = 0.0
     failed = 0
     for r in requests:
         out = runner.run(r, keep_record=True)
         sim_total += float(out.record.truth_t[-1])
         failed += out.failed
-    wall = time.perf_counter() - t0
-    rate = len(requests) / wall
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    rate, rate_cpu = len(requests) / wall, len(requests) / cpu
     print(
         f"batch: {len(requests)} lifts ({failed} failed, {sim_total:.1f} s simulated) in "
-        f"{wall:.2f} s -> {rate:.2f} lifts/s on one core"
+        f"{wall:.2f} s wall ({cpu:.2f} s CPU) -> {rate:.2f} lifts/s wall, "
+        f"{rate_cpu:.2f} lifts per CPU second"
     )
     print(
         json.dumps(
@@ -74,9 +79,11 @@ def main() -> None:
                 "lift_sim_s": round(sim_s, 3),
                 "lift_wall_s": round(best, 4),
                 "real_time_factor": round(rt, 2),
+                "real_time_factor_per_cpu_s": round(rt_cpu, 2),
                 "batch_lifts": len(requests),
                 "batch_wall_s": round(wall, 3),
-                "lifts_per_s_one_core": round(rate, 3),
+                "lifts_per_s_wall": round(rate, 3),
+                "lifts_per_cpu_s": round(rate_cpu, 3),
             }
         )
     )

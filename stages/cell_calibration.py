@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
+import itertools
 import logging
 import sys
 import tempfile
@@ -21,20 +21,20 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from gompst.cell.calibration import (  # noqa: E402
+from gompst.cell.calibration import (
     failure_boundary,
     pressure_lead,
     pull_test,
     pulse,
     static_hold,
 )
-from gompst.cell.lift import LiftRequest, LiftRunner  # noqa: E402
-from gompst.config import load_params  # noqa: E402
-from gompst.io import atomic_path, atomic_write_json  # noqa: E402
-from gompst.robot.model import load_robot  # noqa: E402
+from gompst.cell.lift import LiftRequest, LiftRunner
+from gompst.config import load_params
+from gompst.io import atomic_path, atomic_write_json
+from gompst.robot.model import load_robot
 
 log = logging.getLogger("cell_calibration")
 
@@ -45,6 +45,7 @@ BOUNDARY_MASSES = (1.3, 1.5, 1.7, 2.0)
 BOUNDARY_J = (50.0, 150.0, 500.0, 2000.0)
 A_GRID = np.array([2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 18, 20, 24, 28, 32, 36, 40], dtype=float)
 DPI = 90
+RANDOM_HOLD_SEEDS = 8  # randomised cells (trial seeds 0..7) holding the heaviest block
 
 
 def _save(fig, path: Path) -> None:
@@ -54,7 +55,8 @@ def _save(fig, path: Path) -> None:
 
 
 def static_holds(runner: LiftRunner, masses, hold_s: float) -> dict:
-    """Property 1: static holds of ``hold_s`` at 0/45/90° for every mass (nominal cell)."""
+    """Property 1: static holds of ``hold_s`` at 0/45/90° for every mass (nominal cell), and for
+    the heaviest mass in randomised cells."""
     out = []
     for mass in masses:
         for angle in ANGLES:
@@ -70,7 +72,23 @@ def static_holds(runner: LiftRunner, masses, hold_s: float) -> dict:
                 }
             )
             log.info("static hold %.1f kg %3.0f deg: %s", mass, angle, out[-1]["held"])
-    return {"hold_s": hold_s, "runs": out, "all_held": all(r["held"] for r in out)}
+    heaviest = max(masses)
+    randomised = []
+    for angle in ANGLES:
+        for seed in range(RANDOM_HOLD_SEEDS):
+            ph = runner.cell.sample_trial(np.random.default_rng(seed))
+            rec = static_hold(runner, heaviest, angle, hold_s, physics=ph, seed=seed)
+            randomised.append({"angle_deg": angle, "seed": seed, "held": not rec.failed})
+    return {
+        "hold_s": hold_s,
+        "runs": out,
+        "all_held": all(r["held"] for r in out),
+        "randomised_heaviest": {
+            "mass_kg": heaviest,
+            "trials": randomised,
+            "held_fraction": float(np.mean([r["held"] for r in randomised])),
+        },
+    }
 
 
 def slow_and_fast(runner: LiftRunner, out_dir: Path) -> dict:
@@ -139,7 +157,9 @@ def boundary(runner: LiftRunner, out_dir: Path, masses, j_values) -> tuple[dict,
             y = [np.nan if a is None else a for a in a_fail]
             axes[col].plot(j_values, y, "o-", label=f"{mass:g} kg")
         axes[col].set_xscale("log")
-        axes[col].set_xlabel("j_max [m/s³]")
+        axes[col].minorticks_off()
+        axes[col].set_xticks(list(j_values), [f"{j:g}" for j in j_values])
+        axes[col].set_xlabel("j_max [m/s³] (missing point: no failure up to a_max = 40)")
         axes[col].set_title(f"grasp angle {angle:g}° (lowest failing a_max)")
     axes[0].set_ylabel("a_max at failure [m/s²]")
     axes[0].legend(fontsize=7)
@@ -148,13 +168,9 @@ def boundary(runner: LiftRunner, out_dir: Path, masses, j_values) -> tuple[dict,
     monotone = True
     for angle in (0.0, 90.0):
         for j in j_values:
-            vals = [
-                r["a_fail"]
-                for r in table
-                if r["angle_deg"] == angle and r["j_max"] == j
-            ]
+            vals = [r["a_fail"] for r in table if r["angle_deg"] == angle and r["j_max"] == j]
             vals = [np.inf if v is None else v for v in vals]  # masses ascending
-            monotone &= all(b <= a for a, b in zip(vals, vals[1:], strict=False))
+            monotone &= all(b <= a for a, b in itertools.pairwise(vals))
     return {"a_grid": A_GRID.tolist(), "table": table, "monotone_in_mass": bool(monotone)}, failing
 
 
@@ -192,7 +208,7 @@ def leads(runner: LiftRunner, out_dir: Path, requests: list[LiftRequest]) -> dic
     _save(fig, out_dir / "pressure_lead.png")
     return {
         "runs": rows,
-        "n": int(len(values)),
+        "n": len(values),
         "median_ms": float(np.median(values)) if len(values) else None,
         "min_ms": float(values.min()) if len(values) else None,
         "fraction_at_least_30ms": float(np.mean(values >= 30.0)) if len(values) else None,
@@ -251,7 +267,9 @@ def seeds(runner: LiftRunner, out_dir: Path, n: int) -> dict:
         mu.append(ph.friction_mu)
     statics = []
     for seed in range(min(n, 12)):
-        rec = static_hold(runner, 1.5, 0.0, 0.05, runner.cell.sample_trial(np.random.default_rng(seed)))
+        rec = static_hold(
+            runner, 1.5, 0.0, 0.05, runner.cell.sample_trial(np.random.default_rng(seed))
+        )
         statics.append((101.325e3 - float(rec.manifold_pa[-1])) / 1e3)
     fig, axes = plt.subplots(1, 3, figsize=(9, 2.8))
     axes[0].hist(vac, bins=12)
@@ -269,7 +287,10 @@ def seeds(runner: LiftRunner, out_dir: Path, n: int) -> dict:
         "vacuum_kpa_range": [min(vac), max(vac)],
         "friction_range": [min(mu), max(mu)],
         "within_ranges": bool(
-            r_v.low <= min(vac) and max(vac) <= r_v.high and r_m.low <= min(mu) and max(mu) <= r_m.high
+            r_v.low <= min(vac)
+            and max(vac) <= r_v.high
+            and r_m.low <= min(mu)
+            and max(mu) <= r_m.high
         ),
         "static_manifold_vacuum_kpa": [round(v, 3) for v in statics],
         "seeds_differ": len({round(v, 6) for v in statics}) == len(statics),

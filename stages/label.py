@@ -1,6 +1,6 @@
 """DVC stage ``label``: interim tables → ``data/processed/h{h}/{train,test}.parquet``.
 
-Reads ``params.yaml`` (``paths``, ``label``, ``ingest.pressure_rate_hz``); writes the window
+Reads ``params.yaml`` (``paths``, ``label``, ``ingest.{pressure,joint}_rate_hz``); writes the window
 tables per ``h``, ``<paths.processed>/lifts.csv`` (per-lift detection and split),
 ``<paths.processed>/summary.json`` and ``<paths.results>/data/label_summary.json`` (DVC metrics:
 counts per label, mass and split; detection accuracy against the cell's truth when known).
@@ -79,12 +79,13 @@ def main(argv: list[str] | None = None) -> int:
         },
         "windows": {f"h{h}": summary_counts(splits) for h, splits in tables.items()},
     }
-    accuracy = detection_accuracy(detections, pressure_period, t_step)
+    joint_period = 1.0 / get_float(params, "ingest.joint_rate_hz")
+    accuracy = detection_accuracy(detections, pressure_period, t_step, joint_period)
     if accuracy is not None:
         summary["detection"] = accuracy
     atomic_write_json(processed / "summary.json", summary)
     atomic_write_json(results / "label_summary.json", summary)
-    log.info("labelled %d lifts (%s)", len(detections), dict(status))
+    log.info("labelled %d lifts (%s)", len(detections), {k: int(v) for k, v in status.items()})
     return 0
 
 

@@ -32,7 +32,7 @@ cup:
   friction_mu:                 # elastodur lip on dry machined steel (0.5-0.7)
     nominal: 0.6
     range: [0.5, 0.7]
-  axial_stiffness_n_m:         # lip compression stiffness: ~1.5 mm compression under ~15 N of vacuum
+  axial_stiffness_n_m:         # lip compression stiffness: ~1.3 mm compression under a cup's ~13 N vacuum pull
     nominal: 10000.0
     range: [8500.0, 11500.0]
   axial_damping_n_s_m: 60.0    # elastomer lip loss: c/k ~ 6 ms

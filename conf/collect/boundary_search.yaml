@@ -9,7 +9,7 @@ j_max_range: [10.0, 4000.0]    # m/s^3
 n_a: 12
 n_j: 12
 spacing: log
-passes: 5                      # walks per (mass, angle); pass p shifts the grid by p/passes steps
+passes: 4                      # walks per (mass, angle) (~2,350 lifts); pass p shifts the grid by p/passes steps
 max_lifts_per_walk: null       # null: the walk's own bound (n_a + 2 n_j - 2)
 workers: 2                     # worker processes (spawn); results do not depend on it
 seed: ${seed}                  # per-lift seeds derive from it and the lift's grid indices

@@ -1,6 +1,5 @@
 # Raw-log ingestion (src/gompst/data/ingest.py; format in docs/raw-log-format.md).
-schema_version: 1
-joint_rate_hz: 125.0           # UR CB3 RTDE rate (the joint time base)
+joint_rate_hz: 125.0           # UR CB3 RTDE rate (nominal; ingest uses each log's median period)
 pressure_rate_hz: 167.0        # Adafruit MPRLS rate (kept raw for onset detection)
 # Folders holding one sub-folder per lift. Point this at a lab's own recordings to learn from
 # hardware instead of the virtual cell (e.g. `-S 'ingest.raw_roots=[/lab/gompst-logs]'`).

@@ -26,7 +26,8 @@ def test_lift_command_writes_a_log(tmp_path, capsys):
     )  # fmt: skip
     payload = _last_json(capsys)
     assert code == 0
-    assert payload["failed"] is False and payload["t_fail_s"] is None
+    assert payload["failed"] is False
+    assert payload["t_fail_s"] is None
     assert payload["peak_specific_force"] > 9.0
     assert (tmp_path / payload["log_dir"].split("/")[-1] / "joints.csv").is_file()
 
@@ -56,7 +57,9 @@ def test_execute_command(tmp_path, robot, capsys):
     )  # fmt: skip
     payload = _last_json(capsys)
     assert code == 0
-    assert payload["trials"] == 2 and payload["successes"] == 2 and payload["collisions"] == 0
+    assert payload["trials"] == 2
+    assert payload["successes"] == 2
+    assert payload["collisions"] == 0
     assert [o["outcome"] for o in payload["outcomes"]] == ["held", "held"]
     # joint limits violated -> exit 2 naming the field
     q[2, 2] = 3.5

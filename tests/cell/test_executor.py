@@ -66,7 +66,8 @@ def test_still_trajectory_is_held_and_trials_are_seeded(robot, params, runner):
     results = execute(traj, robot, params, 1.5, trials=2, seed=3)
     assert [r.outcome for r in results] == [Outcome.HELD, Outcome.HELD]
     assert all(r.success and r.t_fail_s is None for r in results)
-    assert results[0].seed == (3, 0) and results[1].seed == (3, 1)
+    assert results[0].seed == (3, 0)
+    assert results[1].seed == (3, 1)
     assert results[0].to_dict()["outcome"] == "held"
 
 

@@ -22,7 +22,7 @@ def test_joint_path_is_a_vertical_line_at_the_grasp_angle(runner, robot, angle):
     assert rot[:, 2] @ np.array([0.0, 0.0, -1.0]) == pytest.approx(np.cos(np.deg2rad(angle)))
     for s in np.linspace(0.0, runner.cell.lift.height_m, 13):
         pose = robot.tool_pose(path(s))
-        assert np.allclose(pose.translation, start + [0.0, 0.0, s], atol=2e-5)
+        assert np.allclose(pose.translation, start + np.array([0.0, 0.0, s]), atol=2e-5)
         assert np.allclose(pose.rotation, rot, atol=1e-4)
 
 
@@ -30,8 +30,9 @@ def test_setpoints_follow_the_ruckig_profile(runner, robot):
     req = LiftRequest(1.5, 30.0, 8.0, 150.0, seed=0)
     sp = runner.setpoints(req)
     v_max = runner.path_speed_limit(30.0)
-    s, sd, sdd = ruckig_profile(runner.cell.lift.height_m, v_max, 8.0, 150.0, sp.period_s)
-    assert np.max(np.abs(sdd)) <= 8.0 + 1e-9 and np.max(np.abs(sd)) <= v_max + 1e-9
+    _s, sd, sdd = ruckig_profile(runner.cell.lift.height_m, v_max, 8.0, 150.0, sp.period_s)
+    assert np.max(np.abs(sdd)) <= 8.0 + 1e-9
+    assert np.max(np.abs(sd)) <= v_max + 1e-9
     assert np.all(np.abs(sp.qd) <= 0.96 * robot.qd_max)
     # joint velocities are the time derivative of joint positions (central differences)
     fd = (sp.q[2:] - sp.q[:-2]) / (2 * sp.period_s)
@@ -44,10 +45,12 @@ def test_slow_lift_holds_and_the_fastest_fails_for_1_3_kg(runner, angle):
     """Issue 3 property 2 (three randomised trials each)."""
     for seed in range(3):
         slow = runner.run(LiftRequest(1.3, angle, *SLOW, seed=seed))
-        assert not slow.failed and slow.t_fail_s is None
+        assert not slow.failed
+        assert slow.t_fail_s is None
         assert slow.saturated_steps == 0
         fast = runner.run(LiftRequest(1.3, angle, *FASTEST, seed=seed))
-        assert fast.failed and fast.t_fail_s is not None
+        assert fast.failed
+        assert fast.t_fail_s is not None
         assert fast.peak_specific_force > slow.peak_specific_force
 
 
@@ -74,7 +77,9 @@ def test_same_seed_same_bytes_different_seed_differs(runner, tmp_path):
 def test_raw_log_contents_and_truth(runner, tmp_path):
     res = runner.run(LiftRequest(2.0, 0.0, 30.0, 1000.0, seed=1), tmp_path)
     log = read_raw_log(res.log_dir)
-    assert log.meta.source == "cell" and log.meta.seed == 1 and log.meta.mass_kg == 2.0
+    assert log.meta.source == "cell"
+    assert log.meta.seed == 1
+    assert log.meta.mass_kg == 2.0
     assert np.allclose(np.diff(log.t_joint_s), 0.008)
     rate = 1.0 / np.median(np.diff(log.t_pressure_s))
     assert rate == pytest.approx(166.7, rel=0.01)

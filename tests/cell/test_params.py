@@ -15,7 +15,9 @@ from gompst.config import ConfigError
 def test_nominal_values_are_the_configured_ones(params, cell):
     ph = cell.nominal()
     assert ph.friction_mu == pytest.approx(params.cell.cup.friction_mu.nominal)
-    assert ph.ejector_vacuum_pa == pytest.approx(1e3 * params.cell.pneumatics.ejector_vacuum_kpa.nominal)
+    assert ph.ejector_vacuum_pa == pytest.approx(
+        1e3 * params.cell.pneumatics.ejector_vacuum_kpa.nominal
+    )
     assert ph.timestep_s <= 0.001
     assert ph.block_offset_m == (0.0, 0.0)
 

@@ -29,21 +29,22 @@ def test_every_scene_compiles_and_holds_one_second_without_warnings(
     q0 = robot.home_q.copy()
     hold = Setpoints(ph.command_period_s, q0[None].repeat(2, 0), np.zeros((2, 6)), np.zeros((2, 6)))
     for mass in params.object.all_masses_kg:
-        scene = build_scene(
-            robot, _block(params, mass), OBSTACLES if with_obstacles else (), ph.timestep_s
-        )
+        scene = build_scene(robot, _block(params, mass), OBSTACLES if with_obstacles else (), cell)
         m = scene.model
-        assert [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in scene.joint_ids] == list(
-            JOINT_NAMES
-        )
-        assert m.nu == 6 and np.allclose(m.actuator_ctrlrange[:, 1], robot.effort_max)
+        assert [
+            mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in scene.joint_ids
+        ] == list(JOINT_NAMES)
+        assert m.nu == 6
+        assert np.allclose(m.actuator_ctrlrange[:, 1], robot.effort_max)
         assert m.opt.timestep == pytest.approx(ph.timestep_s)
         assert m.body_mass[scene.block_body] == pytest.approx(mass)
         assert len(scene.obstacle_geoms) == (3 if with_obstacles else 1)
         rec = simulate(scene, ph, hold, np.random.default_rng(0), hold_after_s=1.0 - ph.settle_s)
         assert rec.truth_t[-1] >= 1.0 - 2 * ph.timestep_s
         assert rec.extras["warnings"] == {}
-        assert not rec.failed and rec.collision is None and rec.saturated_steps == 0
+        assert not rec.failed
+        assert rec.collision is None
+        assert rec.saturated_steps == 0
         assert np.all(np.isfinite(rec.joint_q))
 
 
@@ -68,9 +69,9 @@ def test_arm_inertias_are_the_urdf_ones(params, robot):
     assert np.allclose(scene.model.body_mass[bodies], masses)
 
 
-def test_bad_timestep_and_obstacle_rejected(params, robot):
+def test_bad_timestep_and_obstacle_rejected(params, robot, cell):
     with pytest.raises(ValueError, match="timestep_s"):
-        build_scene(robot, _block(params, 1.3), (), timestep_s=0.004)
+        build_scene(robot, _block(params, 1.3), (), cell, timestep_s=0.004)
     bad = Box("flat", np.zeros(3), np.array([0.1, 0.1, 0.1]))
     object.__setattr__(bad, "size", np.array([0.1, -0.1, 0.1]))
     with pytest.raises(ValueError, match="flat"):

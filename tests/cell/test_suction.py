@@ -9,7 +9,7 @@ from gompst.cell.simulate import _steady_pressures
 from gompst.cell.suction import SuctionModel
 
 
-@pytest.fixture()
+@pytest.fixture
 def model(robot, cell):
     gs = robot.gripper
     return SuctionModel(cell.nominal(), gs.cup_positions_tool, gs.cup_area_m2)

@@ -57,8 +57,10 @@ def test_pressure_rule_against_cell_truth(ingested):
     assert acc["n_true_held"] >= 5
     assert acc["held_labelled_failed"] == 0
     assert acc["failures_missed"] == 0
-    # the loss of suction itself (all cups vented) is found within 2 sensor periods
-    assert acc["vs_venting"]["within_2_pressure_periods"] >= 0.95
+    # the loss of suction itself (all cups vented) is found within 2 joint periods (16 ms; the
+    # sensor's lag puts the 95 %-of-rise point 3-12 ms after the venting)
+    assert acc["vs_venting"]["within_2_joint_periods"] >= 0.95
+    assert acc["vs_venting"]["error_min_s"] > -0.006  # never before the cups vent
     # the cell's separation (block drifted clear of the lips) follows the venting: the label
     # window is still the right one within 2 planner steps
     assert acc["vs_separation"]["within_2_t_step"] >= 0.95

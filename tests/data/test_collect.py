@@ -175,3 +175,26 @@ def test_config_validation():
         CollectConfig((1.3,), (120.0,), (2.0, 40.0), (20.0, 2000.0), 5, 5)
     with pytest.raises(ValueError, match="lo < hi"):
         CollectConfig((1.3,), (0.0,), (40.0, 2.0), (20.0, 2000.0), 5, 5)
+
+
+@pytest.mark.parametrize("experiment", ["paper", "tiny"])
+def test_configs_compose_into_valid_settings(experiment):
+    from omegaconf import OmegaConf
+
+    from gompst.config import compose_params
+    from gompst.data.augment import AugmentConfig
+    from gompst.data.ingest import IngestConfig
+
+    cfg = OmegaConf.create(compose_params([f"experiment={experiment}"]))
+    collect = CollectConfig.from_config(cfg.collect, seed=cfg.collect.seed)
+    IngestConfig.from_config(cfg.ingest, robot_name=cfg.robot.name)
+    LossDetector.from_config(cfg.label.detector)
+    AugmentConfig.from_config(cfg.label)
+    assert set(collect.masses_kg) <= set(cfg.object.train_masses_kg)
+    walks = len(collect.masses_kg) * len(collect.grasp_angles_deg) * collect.passes
+    bound = walks * (collect.n_a + 2 * collect.n_j - 2)
+    if experiment == "tiny":
+        assert bound <= 100  # a few dozen lifts for CI
+    else:
+        assert collect.masses_kg == (1.3, 1.5, 1.7, 2.0)
+        assert bound >= 2400  # room for the paper's ~2,400 lifts

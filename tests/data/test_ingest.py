@@ -75,6 +75,25 @@ def test_batch_with_bad_lifts_goes_on(tmp_path: Path, robot):
     assert {"t_s", "s_x", "s_y", "s_z", "p_kpa", "qdd_5"} <= set(samples.columns)
 
 
+def test_unexpected_errors_do_not_stop_the_batch(tmp_path: Path, robot, monkeypatch):
+    import gompst.data.ingest as ingest_module
+
+    make_log(tmp_path / "raw", "lift_a", seed=1)
+    make_log(tmp_path / "raw", "lift_b", seed=2)
+    real = ingest_module.ingest_lift
+
+    def flaky(raw, robot_, cfg):
+        if raw.meta.lift_id == "lift_a":
+            raise RuntimeError("simulated bug")
+        return real(raw, robot_, cfg)
+
+    monkeypatch.setattr(ingest_module, "ingest_lift", flaky)
+    result = ingest_directories([tmp_path / "raw"], robot, CFG)
+    assert result.lifts["lift_id"].tolist() == ["lift_b"]
+    assert result.rejected["kind"].tolist() == ["unexpected_error"]
+    assert "RuntimeError: simulated bug" in result.rejected["reason"].item()
+
+
 def test_duplicate_lift_ids_across_roots(tmp_path: Path, robot):
     make_log(tmp_path / "a", "lift_7", seed=1)
     make_log(tmp_path / "b", "lift_7", seed=2)
@@ -297,4 +316,5 @@ def test_corrupted_logs_are_never_accepted(template: Path, robot, kind, data):
         assert result.rejected["lift"].tolist() == ["lift_bad"], kind
         reason = result.rejected["reason"].item()
         assert "lift_bad" in reason, reason
+        assert result.rejected["kind"].item() != "unexpected_error", reason  # a clear message
         assert result.rejected["file"].item() in (META_FILE, JOINTS_FILE, PRESSURE_FILE, "lift_bad")

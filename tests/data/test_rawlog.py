@@ -205,3 +205,15 @@ def test_cell_logs_need_a_seed(log_dir: Path):
     with pytest.raises(LogFormatError, match="seed"):
         read_raw_log(log_dir)
     shutil.rmtree(log_dir)
+
+
+def test_documented_example_meta_is_valid():
+    """The hardware meta.json example of docs/raw-log-format.md parses."""
+    from gompst.config import REPO_ROOT
+
+    text = (REPO_ROOT / "docs" / "raw-log-format.md").read_text()
+    block = text.split("```json\n", 1)[1].split("```", 1)[0]
+    meta = RawLogMeta.from_dict(json.loads(block))
+    assert meta.source == "hardware"
+    assert meta.seed is None
+    assert meta.extra["sensor"] == "MPRLS #3"

@@ -229,3 +229,25 @@ def test_one_jgomp_case_plans_and_executes(paper, tmp_path):
     assert set(first["outcome"]) <= {"held", "dropped", "collision", "torque_saturation"}
     assert (first["success"] == (first["outcome"] == "held")).all()
     pd.testing.assert_frame_equal(first, again)
+
+
+def _crashing_worker(context, chunk):
+    """A worker whose process dies on the item ``context`` (as a segfaulting simulator would)."""
+    import os
+
+    if context in chunk:
+        os._exit(3)
+    return [{"item": x} for x in chunk]
+
+
+def test_a_dying_worker_becomes_error_rows():
+    from gompst.experiments.batch import run_chunks
+
+    def errors(chunk, exc):
+        return [{"item": x, "error": type(exc).__name__} for x in chunk]
+
+    rows = run_chunks(_crashing_worker, 5, list(range(8)), 2, 2, on_chunk_error=errors)
+    assert sorted(r["item"] for r in rows) == list(range(8))
+    failed = [r for r in rows if "error" in r]
+    assert any(r["item"] == 5 for r in failed)
+    assert {r["error"] for r in failed} == {"BrokenProcessPool"}

@@ -172,7 +172,7 @@ def test_markdown_layout(cases):
         "Compute time per plan [s]",
     ]
     rows = lines[blocks[1] + 1 : blocks[2]]
-    assert [r.split("|")[1].strip() for r in rows] == ["1.3", "1.5", "1.6*", "1.7"]
+    assert [r.split("|")[1].strip() for r in rows] == ["1.3", "1.5", r"1.6\*", "1.7"]
     sp = speedups(table, cases.headline)
     for r, mass in zip(rows, [1.3, 1.5, 1.6, 1.7], strict=True):
         assert r.split("|")[-2].strip() == f"{100 * sp[mass]:+.0f} %"

@@ -51,14 +51,16 @@ def test_malformed_problem_file_exits_2(tmp_path, capsys):
     bad.write_text("name: x\nstart_q: [1, 2]\n")
     code, payload, err = _run(capsys, "--problem", bad, "--planner", "jgomp", "--out", "o.npz")
     assert code == EXIT_BAD_INPUT
-    assert "bad.yaml" in payload["error"] and "bad.yaml" in err
+    assert "bad.yaml" in payload["error"]
+    assert "bad.yaml" in err
 
 
 def test_start_outside_joint_limits_exits_2(tmp_path, capsys):
     path = _problem(tmp_path, start_q=[0.0, -1.0, 9.0, -1.5, -1.57, 0.0])
     code, payload, _ = _run(capsys, "--problem", path, "--planner", "jgomp", "--out", "o.npz")
     assert code == EXIT_BAD_INPUT
-    assert "start_q" in payload["error"] and "limits" in payload["error"]
+    assert "start_q" in payload["error"]
+    assert "limits" in payload["error"]
 
 
 def test_goal_out_of_reach_exits_2(tmp_path, capsys):
@@ -116,5 +118,6 @@ def test_goal_in_collision_exits_3(tmp_path, capsys, robot):
     code, payload, _ = _run(capsys, "--problem", path, "--planner", "jgomp", "--out", out)
     assert code == EXIT_INFEASIBLE
     assert payload["feasible"] is False
-    assert "goal" in payload["reason"] and "collision" in payload["reason"]
+    assert "goal" in payload["reason"]
+    assert "collision" in payload["reason"]
     assert not out.exists()

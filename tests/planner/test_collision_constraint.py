@@ -46,9 +46,10 @@ def test_jacobian_matches_finite_differences(robot, scene, seed):
     q = (robot.home_q + rng.uniform(-0.8, 0.8, 6))[None, :]
     z = np.zeros_like(q)
     cv = c.evaluate(q, z, z)
+    labels = c.values(q, z, z).labels
     eps = 1e-6
     for row in range(cv.value.shape[0]):
-        name = cv.labels[row].split(": ", 1)[1]
+        name = labels[row].split(": ", 1)[1]
         p = scene.pair_names.index(name)
         num = np.zeros(6)
         for j in range(6):

@@ -122,3 +122,20 @@ def test_jgomp_matches_ruckig_time_optimal_motion(robot, params, qp_cache, seed)
     # and H − 1 was tried and proven infeasible: it is the smallest horizon
     assert res.tried_horizons[res.horizon - 1] != "feasible"
     assert res.report.feasible
+
+
+def test_cold_failure_just_below_the_answer_is_retried_warm():
+    """A horizon that fails only from a cold start (a local minimum) is found by the retry."""
+    calls = []
+
+    def solve_at(h, warm_x, warm_h):
+        calls.append((h, warm_x is not None))
+        ok = h >= 30 or (h >= 27 and warm_x is not None)
+        status = "feasible" if ok else "infeasible"
+        return type("R", (), {"feasible": ok, "status": status, "x": np.zeros((1, 18))})()
+
+    res = search_horizon(solve_at, 27, h_max=200)
+    assert res.horizon == 27
+    assert (27, False) in calls  # tried cold first, failed
+    assert (27, True) in calls  # retried warm, succeeded
+    assert res.tried[26] == "infeasible"

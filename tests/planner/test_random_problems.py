@@ -61,7 +61,8 @@ def _run(robot, params, qp_cache, seed, max_boxes, shear_model_path):
     settings = PlannerSettings(collision_margin_m=MARGIN, max_motion_time_s=2.0)
     res = plan(request, robot, params, cache=qp_cache, settings=settings)
     assert res.status in (PlanStatus.FEASIBLE, PlanStatus.INFEASIBLE)
-    assert np.isfinite(res.compute_time_s) and res.qp_solves >= 0
+    assert np.isfinite(res.compute_time_s)
+    assert res.qp_solves >= 0
     if not res.feasible:
         assert res.trajectory is None
         assert res.reason, "an infeasible result must say why"

@@ -156,9 +156,7 @@ class Executor:
         key = round(float(mass_kg), 6)
         if key not in self._scenes:
             block = BlockSpec.steel(key, self.footprint_m, self.density)
-            self._scenes[key] = build_scene(
-                self.robot, block, self.obstacles, self.cell.timestep_s, self.cell.gravity_m_s2
-            )
+            self._scenes[key] = build_scene(self.robot, block, self.obstacles, self.cell)
         return self._scenes[key]
 
     def run_trial(

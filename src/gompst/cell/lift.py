@@ -178,9 +178,7 @@ class LiftRunner:
         key = round(float(mass_kg), 6)
         if key not in self._scenes:
             block = BlockSpec.steel(key, self.footprint_m, self.density)
-            self._scenes[key] = build_scene(
-                self.robot, block, (), self.cell.timestep_s, self.cell.gravity_m_s2
-            )
+            self._scenes[key] = build_scene(self.robot, block, (), self.cell)
         return self._scenes[key]
 
     def joint_path(self, angle_deg: float) -> CubicSpline:

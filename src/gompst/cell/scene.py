@@ -78,8 +78,10 @@ def build_scene(
     robot: RobotModel,
     block: BlockSpec,
     obstacles: Sequence[Any] = (),
-    timestep_s: float = 0.001,
-    gravity_m_s2: float = 9.81,
+    params: Any = None,
+    *,
+    timestep_s: float | None = None,
+    gravity_m_s2: float | None = None,
 ) -> CellScene:
     """Build and compile the cell.
 
@@ -88,9 +90,15 @@ def build_scene(
         block: the held steel block (mass kg, size m).
         obstacles: boxes with attributes ``name``, ``center`` (3,) m, ``size`` (3,) full side
             lengths m, ``yaw_rad`` (rotation about world z), in the robot base frame (= world).
+        params: a :class:`gompst.cell.params.CellParams` (its ``timestep_s`` and
+            ``gravity_m_s2``); the keywords below override it. Defaults 1 ms and 9.81 m/s².
         timestep_s: MuJoCo step (s), ≤ 1 ms.
         gravity_m_s2: magnitude of gravity along −z.
     """
+    if timestep_s is None:
+        timestep_s = float(params.timestep_s) if params is not None else 0.001
+    if gravity_m_s2 is None:
+        gravity_m_s2 = float(params.gravity_m_s2) if params is not None else 9.81
     if not 0 < timestep_s <= 0.001 + 1e-12:
         raise ValueError(f"timestep_s must be in (0, 0.001] s, got {timestep_s}")
     spec = mujoco.MjSpec()

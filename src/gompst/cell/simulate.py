@@ -4,8 +4,8 @@ The arm is driven as a UR joint servo: setpoints arrive every ``command_period_s
 interpolates linearly towards the newest one (so it lags by ``command_delay_periods``) and a
 computed-torque inner loop (MuJoCo's own mass matrix and bias forces of the arm, refreshed at
 125 Hz, plus the gravity of the configured payload — the block's mass at its centre, as set on a
-UR's payload screen; the block's inertial load is a disturbance) tracks it at the physics rate. Torques are clipped to the
-UR5's effort limits and every clipped step is counted.
+UR's payload screen; the block's inertial load is a disturbance) tracks it at the physics rate.
+Torques are clipped to the UR5's effort limits and every clipped step is counted.
 
 The suction model (:mod:`gompst.cell.suction`) is evaluated between ``mj_step1`` and
 ``mj_step2`` every physics step and its forces applied through ``xfrc_applied`` to the block and,
@@ -135,11 +135,11 @@ def simulate(
     if not (np.all(qa == np.arange(6)) and np.all(va == np.arange(6))):
         raise RuntimeError("arm joints must be the first six qpos/dofs of the scene")
     period = physics.command_period_s
-    ticks_per_period = int(round(period / dt))
+    ticks_per_period = round(period / dt)
     settle = physics.settle_s
-    n_settle = int(round(settle / dt))
-    n_motion = int(round(setpoints.duration_s / dt))
-    n_hold = int(round(hold_after_s / dt))
+    n_settle = round(settle / dt)
+    n_motion = round(setpoints.duration_s / dt)
+    n_hold = round(hold_after_s / dt)
     n_total = n_settle + n_motion + n_hold
     delay = physics.command_delay_periods * period
 
@@ -159,11 +159,14 @@ def simulate(
     ox, oy = physics.block_offset_m
     cy, sy = math.cos(physics.block_yaw_rad), math.sin(physics.block_yaw_rad)
     yaw = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    # shear pre-deflection of the lips under the block's weight (static equilibrium)
+    shear0 = mass * g_tool[:2] / (4.0 * physics.shear_stiffness_n_m)
     centre_tool = np.array([ox, oy, half_h - comp0])
     block_rot = tool_rot @ yaw
-    block_pos = tool_pos + tool_rot @ centre_tool
     contact_tool = scene.cup_positions_tool + np.array([0.0, 0.0, -comp0])
     contact_block = (contact_tool - centre_tool) @ yaw  # yawᵀ applied row-wise
+    centre_tool = centre_tool + np.array([shear0[0], shear0[1], 0.0])  # grasp pose, loaded
+    block_pos = tool_pos + tool_rot @ centre_tool
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, block_rot.reshape(9))
     bq = scene.block_qpos
@@ -203,6 +206,12 @@ def simulate(
     n_steps_done = 0
     xfrc = d.xfrc_applied
     stop_at = n_total
+    inv_effort = 1.0 / effort
+    # views into the MuJoCo data: they follow the simulation without re-slicing every step
+    q, qd = d.qpos[:6], d.qvel[:6]
+    tool_rot, tool_pos = d.xmat[gb].reshape(3, 3), d.xpos[gb]
+    block_rot, block_pos = d.xmat[bb].reshape(3, 3), d.xpos[bb]
+    grip_com = d.xipos[gb]
 
     for step in range(n_total):
         t = step * dt
@@ -221,38 +230,32 @@ def simulate(
                 q_r = sq[i] + a * (sq[i + 1] - sq[i])
                 qd_r = sqd[i] + a * (sqd[i + 1] - sqd[i])
                 qdd_r = sqdd[i] + a * (sqdd[i + 1] - sqdd[i])
-        q = d.qpos[:6]
-        qd = d.qvel[:6]
         err = q_r - q
-        if n_settle <= step < n_settle + n_motion:
-            e_max = float(np.max(np.abs(err)))
-            track_err = max(track_err, e_max)
-        if step % ticks_per_period == 0:
+        tick = step % ticks_per_period == 0
+        if tick and n_settle <= step < n_settle + n_motion:
+            track_err = max(track_err, float(np.abs(err).max()))
+        if tick:
             mujoco.mj_fullM(m, d, mfull)  # arm inertia refreshed at the controller's 125 Hz
             m_arm = mfull[:6, :6].copy()
             # UR payload setting: gravity of the configured payload at its centre of gravity
-            cog = d.xpos[gb] + d.xmat[gb].reshape(3, 3) @ centre_tool
+            cog = tool_pos + tool_rot @ centre_tool
             mujoco.mj_jac(m, d, jacp, None, cog, gb)
             tau_payload = jacp[:, :6].T @ payload_weight
         tau = m_arm @ (qdd_r + kp * err + kd * (qd_r - qd)) + d.qfrc_bias[:6] + tau_payload
-        ratio = float(np.max(np.abs(tau) / effort))
+        ratio = float((np.abs(tau) * inv_effort).max())
         if ratio > 1.0:
             saturated += 1
             tau = np.clip(tau, -effort, effort)
         max_ratio = max(max_ratio, ratio)
         d.ctrl[:6] = tau
-        # -- suction forces --
-        tool_rot = d.xmat[gb].reshape(3, 3)
-        tool_pos = d.xpos[gb]
-        block_rot = d.xmat[bb].reshape(3, 3)
-        block_pos = d.xpos[bb]
+        # -- suction forces (tool_rot, tool_pos, block_rot, block_pos are views into d) --
         forces, points = suction.forces(state, tool_rot, tool_pos, block_rot, block_pos, dt)
         f_total = forces.sum(axis=0)
         mom = (points - block_pos).T @ forces  # Σ r fᵀ: its antisymmetric part is Σ r × f
         torque_block = np.array(
             (mom[1, 2] - mom[2, 1], mom[2, 0] - mom[0, 2], mom[0, 1] - mom[1, 0])
         )
-        lever = block_pos - d.xipos[gb]
+        lever = block_pos - grip_com
         torque_grip = -torque_block - np.array(
             (
                 lever[1] * f_total[2] - lever[2] * f_total[1],
@@ -260,10 +263,7 @@ def simulate(
                 lever[0] * f_total[1] - lever[1] * f_total[0],
             )
         )
-        if external_force is not None:
-            f_block = f_total + external_force(t)
-        else:
-            f_block = f_total
+        f_block = f_total + external_force(t) if external_force is not None else f_total
         xfrc[bb, :3] = f_block
         xfrc[bb, 3:] = torque_block
         xfrc[gb, :3] = -f_total
@@ -272,8 +272,8 @@ def simulate(
         suction.step_pneumatics(state, dt)
         sensor.update(state.p_manifold, t, dt)
         # -- truth --
-        rel = tool_rot.T @ (block_pos - tool_pos) - centre_tool
-        s = math.sqrt(rel[0] ** 2 + rel[1] ** 2 + rel[2] ** 2)
+        rel = (block_pos - tool_pos) @ tool_rot - centre_tool
+        s = math.sqrt(rel @ rel)
         tt[step] = t
         man[step] = state.p_manifold
         cupp[step] = state.p_cup
@@ -281,8 +281,7 @@ def simulate(
         if t_sep is None and s > physics.separation_m:
             t_sep = t
             if stop_after_failure_s is not None:
-                stop_at = min(n_total, step + int(round(stop_after_failure_s / dt)) + 1)
-        tick = step % ticks_per_period == 0
+                stop_at = min(n_total, step + round(stop_after_failure_s / dt) + 1)
         if tick:
             jt[n_rec_ticks] = t
             jq[n_rec_ticks] = q

@@ -19,7 +19,7 @@ Per cup ``i`` (arrays have a leading axis of 4):
   ``A_0 (exp((u_seal − u_i)/ℓ) − 1)`` with the lip's viscoelastic time constant (the lip needs
   time to lift and to reseal). Shear deflection ``e`` tilts the lip and lifts its trailing
   edge by ``κ |e|``, which counts as lost compression for the leak (not for friction); the
-  contact line breaks after sliding past the slip limit.
+  contact line breaks after gross sliding past the slip limit.
 * **Pneumatics.** Isothermal volumes (cups ``V_c``, manifold ``V_m``); flows in m³/s at standard
   (atmospheric) conditions: orifice inflow through ``A_i`` (regularised at Δp → 0), laminar tube
   ``G (p_i − p_m)`` to the manifold, and a vacuum generator with a linear flow curve
@@ -41,18 +41,6 @@ from gompst.cell.params import TrialPhysics
 DP_REGULARISE_PA = 300.0  # orifice-flow regularisation near zero pressure difference
 
 
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (3,) or (n, 3) ``a`` with (n, 3) ``b`` (np.cross is slow on
-    tiny arrays)."""
-    out = np.empty(b.shape)
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    out[:, 0] = a1 * b2 - a2 * b1
-    out[:, 1] = a2 * b0 - a0 * b2
-    out[:, 2] = a0 * b1 - a1 * b0
-    return out
-
-
 @dataclass
 class SuctionState:
     """Mutable per-run state. Pressures absolute (Pa); lengths m."""
@@ -66,6 +54,7 @@ class SuctionState:
     normal_force: np.ndarray  # (4,) N, lip compressive load, last computed
     peel_area: np.ndarray  # (4,) m², leak area opened by lip peel (lags the peel excess)
     delta_prev: np.ndarray | None = None  # (4, 3) last deflection (tool frame), m
+    slip_mag: np.ndarray | None = None  # (4,) |slip|, m (None until the first slip)
 
     def copy(self) -> SuctionState:
         return SuctionState(
@@ -78,6 +67,7 @@ class SuctionState:
             self.normal_force.copy(),
             self.peel_area.copy(),
             None if self.delta_prev is None else self.delta_prev.copy(),
+            None if self.slip_mag is None else self.slip_mag.copy(),
         )
 
 
@@ -102,8 +92,16 @@ class SuctionModel:
         self.p_ult = physics.p_atm_pa - physics.ejector_vacuum_pa
         self.orifice = physics.discharge_coefficient * np.sqrt(2.0 / physics.air_density_kg_m3)
         self.gen_slope = physics.ejector_flow_m3_s / physics.ejector_vacuum_pa
-        self._peel_dt = -1.0
-        self._peel_alpha = 0.0
+        self._peel_cache = (-1.0, 0.0)
+        self._zero43 = np.zeros((4, 3))
+        self._ks_neg = -physics.shear_stiffness_n_m
+        self._tilt = physics.shear_peel_ratio / physics.shear_stiffness_n_m
+        self._inv_peel = 1.0 / physics.peel_length_m
+
+    def _peel_alpha(self, dt: float) -> float:
+        if dt != self._peel_cache[0]:
+            self._peel_cache = (dt, 1.0 - float(np.exp(-dt / self.ph.peel_time_constant_s)))
+        return self._peel_cache[1]
 
     # ---- pneumatics -------------------------------------------------------------------------
     def _leak_flow(self, p_cup: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -188,43 +186,37 @@ class SuctionModel:
         ph = self.ph
         b_w = block_pos + state.contact_block @ block_rot.T
         delta = (b_w - tool_pos) @ tool_rot - self.cups  # (4,3) tool frame
-        if state.delta_prev is None:
-            ddelta = np.zeros((4, 3))
-        else:
-            ddelta = (delta - state.delta_prev) / dt
+        prev = state.delta_prev
         state.delta_prev = delta
+        rate = self._zero43 if prev is None else (delta - prev) * (1.0 / dt)
         comp = -delta[:, 2]
-        n = ph.axial_stiffness_n_m * comp - ph.axial_damping_n_s_m * ddelta[:, 2]
-        n = np.where(comp > 0.0, np.maximum(n, 0.0), 0.0)
-        # shear bristle + Coulomb limit
-        ft = -ph.shear_stiffness_n_m * (delta[:, :2] - state.slip)
-        ft -= ph.shear_damping_n_s_m * ddelta[:, :2]
-        mag = np.sqrt(np.einsum("ij,ij->i", ft, ft))
+        touching = comp > 0.0
+        n = np.maximum(ph.axial_stiffness_n_m * comp - ph.axial_damping_n_s_m * rate[:, 2], 0.0)
+        n *= touching
+        # shear bristle + Coulomb limit: f_t = -k_s e - c_s ė with e = δ_t - slip
+        ft = self._ks_neg * (delta[:, :2] - state.slip) - ph.shear_damping_n_s_m * rate[:, :2]
+        mag = np.sqrt(ft[:, 0] ** 2 + ft[:, 1] ** 2)
         limit = ph.friction_mu * n
-        sliding = mag > limit
-        if sliding.any():
+        if (mag > limit).any():
+            sliding = mag > limit
             scale = np.where(sliding, limit / np.maximum(mag, 1e-12), 1.0)
             ft *= scale[:, None]
+            mag = np.minimum(mag, limit)
             state.slip = np.where(
                 sliding[:, None], delta[:, :2] + ft / ph.shear_stiffness_n_m, state.slip
             )
+            state.slip_mag = np.sqrt(state.slip[:, 0] ** 2 + state.slip[:, 1] ** 2)
         f_tool = np.empty((4, 3))
         f_tool[:, :2] = ft
         f_tool[:, 2] = n - (self.p_atm - state.p_cup) * self.area
-        slip_mag = np.sqrt(np.einsum("ij,ij->i", state.slip, state.slip))
-        e_t = delta[:, :2] - state.slip
-        lift = ph.shear_peel_ratio * np.sqrt(np.einsum("ij,ij->i", e_t, e_t))
-        target = ph.base_leak_m2 * np.expm1(
-            np.minimum(np.maximum(ph.seal_compression_m - comp + lift, 0.0) / ph.peel_length_m, 12.0)
-        )
-        if dt != self._peel_dt:
-            self._peel_alpha = 1.0 - np.exp(-dt / ph.peel_time_constant_s)
-            self._peel_dt = dt
-        state.peel_area += (target - state.peel_area) * self._peel_alpha
+        # seal: lost compression (plus the shear tilt of the lip, |e| ≈ |f_t| / k_s)
+        lost = ph.seal_compression_m - comp + self._tilt * mag
+        target = ph.base_leak_m2 * np.expm1(np.clip(lost * self._inv_peel, 0.0, 12.0))
+        state.peel_area += (target - state.peel_area) * self._peel_alpha(dt)
         area = ph.base_leak_m2 + state.peel_area
-        area[comp <= 0.0] = ph.max_leak_m2  # lip off the face: the cup is open
-        if slip_mag.max() > ph.slip_limit_m:
-            area += ph.slip_leak_m2_per_m * np.maximum(slip_mag - ph.slip_limit_m, 0.0)
+        if state.slip_mag is not None:
+            area += ph.slip_leak_m2_per_m * np.maximum(state.slip_mag - ph.slip_limit_m, 0.0)
+        area[~touching] = ph.max_leak_m2  # lip off the face: the cup is open
         state.leak_area = np.minimum(area, ph.max_leak_m2)
         state.compression = comp
         state.normal_force = n

@@ -66,7 +66,9 @@ class CollisionConstraint:
             gk = np.take_along_axis(grad, sel[:, :, None], axis=1)  # (N, K, 6)
             jac[:, 0, 0:6] = -gk.reshape(m, 6)
         index = np.repeat(np.arange(n), self.k)[:, None]
-        labels = tuple(f"waypoint {t}: {self.pair_names[p]}" for t in range(n) for p in sel[t])
+        labels = None
+        if grad is None:  # labels only for checks and reports: linearisations stay cheap
+            labels = tuple(f"waypoint {t}: {self.pair_names[p]}" for t in range(n) for p in sel[t])
         return ConstraintValue(
             value=-dk.reshape(m),
             upper=np.full(m, -self.margin_m),

@@ -428,6 +428,7 @@ def plot_grid(lifts: pd.DataFrame, cfg: CollectConfig, path: Path | str, dpi: in
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 
     from gompst.io import atomic_path
 
@@ -459,6 +460,9 @@ def plot_grid(lifts: pd.DataFrame, cfg: CollectConfig, path: Path | str, dpi: in
             if cfg.spacing == "log":
                 ax.set_xscale("log")
                 ax.set_yscale("log")
+                ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+                ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
+                ax.xaxis.set_minor_formatter(NullFormatter())
             ax.set_title(f"{m:g} kg, {a:g}°", fontsize=8)
             ax.tick_params(labelsize=7)
             if r == len(masses) - 1:

@@ -367,6 +367,18 @@ def ingest_directories(
                 }
             )
             continue
+        except Exception as exc:  # never let one lift stop the batch; keep the cause visible
+            log.exception("rejected %s: unexpected error", folder.name)
+            rejected.append(
+                {
+                    "lift": folder.name,
+                    "file": "-",
+                    "reason": f"{folder}: unexpected {type(exc).__name__}: {exc}",
+                    "kind": "unexpected_error",
+                    "field": "-",
+                }
+            )
+            continue
         seen[lift.lift_id] = folder
         accepted.append(lift)
     return _assemble(accepted, rejected)

@@ -251,7 +251,7 @@ def windows_frame(
 
 def detect_all(pressure: pd.DataFrame, lifts: pd.DataFrame, detector: LossDetector) -> pd.DataFrame:
     """Per-lift detection table: ``lifts`` plus ``status``, ``failed``, ``t_loss_s``,
-    ``p_hold_kpa``, ``noise_kpa``, ``vacuum_kpa``."""
+    ``p_hold_kpa``, ``noise_kpa``, ``vacuum_kpa``, ``p_end_kpa``."""
     rows = []
     by_lift = {k: g for k, g in pressure.groupby("lift_id", sort=False)}
     for lift_id in lifts["lift_id"]:
@@ -266,6 +266,7 @@ def detect_all(pressure: pd.DataFrame, lifts: pd.DataFrame, detector: LossDetect
                 "p_hold_kpa": d.p_hold_kpa,
                 "noise_kpa": d.noise_kpa,
                 "vacuum_kpa": d.vacuum_kpa,
+                "p_end_kpa": d.p_end_kpa,
             }
         )
     return lifts.merge(pd.DataFrame(rows), on="lift_id", how="left", validate="one_to_one")

@@ -37,11 +37,17 @@ def chunked(items: Sequence[T], n_chunks: int) -> list[list[T]]:
 
 
 def limit_threads(threads: int = 1) -> None:
-    """Limit torch's intra-op threads in a worker process (called by the workers of a parallel
-    batch, so that N workers use N cores instead of N × cores)."""
-    import torch
+    """Limit torch / OpenMP intra-op threads in a worker process (called by the workers of a
+    parallel batch, so that N workers use N cores instead of N × cores). Before torch is imported
+    this sets ``OMP_NUM_THREADS`` (read at import); afterwards it calls ``torch.set_num_threads``.
+    """
+    import os
+    import sys
 
-    torch.set_num_threads(threads)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(threads)
+    else:
+        os.environ["OMP_NUM_THREADS"] = str(threads)
 
 
 def run_chunks(
@@ -51,12 +57,15 @@ def run_chunks(
     workers: int,
     chunks_per_worker: int = 4,
     desc: str = "cases",
+    on_chunk_error: Callable[[list[T], BaseException], list[Row]] | None = None,
 ) -> list[Row]:
     """Run ``worker(context, chunk)`` over chunks of ``items``; rows in completion order.
 
     ``worker`` must be a module-level function and ``context`` picklable (spawn). With
     ``workers == 1`` everything runs in this process (no pickling), which tests use; otherwise
     each worker process limits torch to one thread (:func:`limit_threads`) before its chunk.
+    ``on_chunk_error(chunk, exc)`` turns a chunk whose worker died (e.g. a crashed process:
+    ``BrokenProcessPool``) into error rows; without it the exception propagates.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
@@ -71,10 +80,17 @@ def run_chunks(
         ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool,
         tqdm(total=len(items), desc=desc, unit="case", leave=False) as bar,
     ):
-        futures = {pool.submit(_in_worker, worker, context, chunk): len(chunk) for chunk in chunks}
+        futures = {pool.submit(_in_worker, worker, context, chunk): chunk for chunk in chunks}
         for future in as_completed(futures):
-            rows.extend(future.result())
-            bar.update(futures[future])
+            chunk = futures[future]
+            try:
+                rows.extend(future.result())
+            except Exception as exc:
+                if on_chunk_error is None:
+                    raise
+                logger.error("a %s worker failed on %d case(s): %r", desc, len(chunk), exc)
+                rows.extend(on_chunk_error(chunk, exc))
+            bar.update(len(chunk))
     return rows
 
 

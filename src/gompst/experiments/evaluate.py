@@ -162,8 +162,27 @@ def evaluate_all(
         trials=trials,
         base_seed=base_seed,
     )
-    rows = run_chunks(evaluate_worker, context, tasks, workers, desc="evaluate")
+    rows = run_chunks(
+        evaluate_worker, context, tasks, workers, desc="evaluate", on_chunk_error=_chunk_errors
+    )
     return trials_table(rows)
+
+
+def _chunk_errors(tasks: list[EvalTask], exc: BaseException) -> list[Row]:
+    """Error rows for the cases of a chunk whose worker process died."""
+    return [
+        {
+            "plan_id": t.case.plan_id,
+            **variant_record(t.case.variant),
+            "mass_kg": t.case.mass_kg,
+            "problem": t.case.problem,
+            "trial": -1,
+            "outcome": "error",
+            "success": False,
+            "reason": f"worker failed: {type(exc).__name__}: {exc}",
+        }
+        for t in tasks
+    ]
 
 
 def trials_table(rows: list[Row]) -> pd.DataFrame:

@@ -158,7 +158,16 @@ def example_boundary(
     ax2.set_ylim(-0.02, 1.02)
     ax1.grid(alpha=0.3)
     ax2.grid(alpha=0.3)
-    ax1.legend(fontsize=7)
+    if curves:
+        ax1.legend(fontsize=7)
+    else:
+        ax1.text(
+            0.5,
+            0.5,
+            "no feasible trajectory for this example",
+            ha="center",
+            transform=ax1.transAxes,
+        )
     ax2.legend(fontsize=7)
     fig.suptitle(title)
     _save(fig, path)

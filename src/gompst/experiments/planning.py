@@ -158,8 +158,27 @@ def plan_all(
         final_dir=str(final_dir),
         geometry_mass_kg=geometry_mass_kg,
     )
-    rows = run_chunks(plan_worker, context, list(cases), workers, desc="plan")
+    rows = run_chunks(
+        plan_worker, context, list(cases), workers, desc="plan", on_chunk_error=_chunk_error_rows
+    )
     return plans_table(rows, [c.plan_id for c in cases])
+
+
+def _chunk_error_rows(cases: list[PlanCase], exc: BaseException) -> list[Row]:
+    """Rows for the cases of a chunk whose worker process died."""
+    return [
+        {
+            "plan_id": c.plan_id,
+            "kind": c.kind,
+            **variant_record(c.variant),
+            "mass_kg": c.mass_kg,
+            "problem": c.problem,
+            "status": "error",
+            "feasible": False,
+            "reason": f"worker failed: {type(exc).__name__}: {exc}",
+        }
+        for c in cases
+    ]
 
 
 def plans_table(rows: list[Row], order: list[str]) -> pd.DataFrame:

@@ -130,7 +130,7 @@ def _mass_label(mass: float, train_masses: Iterable[float], latex: bool = False)
     text = f"{mass:g}"
     if seen:
         return text + (r"\phantom{*}" if latex else "")
-    return text + "*"
+    return text + ("*" if latex else r"\*")
 
 
 def _cell(value: float, kind: str, latex: bool) -> str:

@@ -13,11 +13,11 @@ Search strategy (counted in QP solves, reported by the planner):
    QP proves the linear constraints alone infeasible (one QP solve each), else geometrically
    (``H ← ⌈H · growth⌉``); the last failure and the first success bracket the answer.
 3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
-   trajectory of the smallest feasible horizon found so far (or of the last iterate).
+   trajectory of the smallest feasible horizon found so far (before the first success: cold).
 4. **Retry cold failures.** If the horizon just below the answer failed from a *cold* start
    (no feasible trajectory to interpolate yet — the SQP may have stalled in a local minimum, e.g.
    the arm threaded through an obstacle), it is solved once more warm-started from the feasible
-   solution above it, and the search continues downwards if it succeeds.
+   solution above it; if it succeeds the search bisects down to the next failure below it.
 
 Feasibility in ``H`` is assumed monotone (a motion that fits in ``H`` steps fits in ``H + 1``:
 waiting at the goal is allowed); the search returns the smallest horizon it *found* feasible.
@@ -107,24 +107,22 @@ def search_horizon(
 ) -> HorizonSearchResult:
     """Bracket-and-bisect for the smallest feasible horizon.
 
-    ``solve_at(H, warm_x, warm_H)`` returns an object with ``.feasible`` and ``.x`` (the SQP
-    result); ``warm_x``/``warm_H`` is the trajectory to interpolate from (None: straight line).
+    ``solve_at(H, warm_x, warm_H)`` returns an object with ``.feasible``, ``.status`` and ``.x``
+    (the SQP result); ``warm_x``/``warm_H`` is the smallest feasible trajectory so far to
+    interpolate from (None: a cold start).
     ``h_initial ≥ 1``; horizons above ``h_max`` are never tried.
     """
     tried: dict[int, str] = {}
     results: dict[int, object] = {}
     best_h: int | None = None
-    warm: tuple[np.ndarray, int] | None = None
     cold_failures: set[int] = set()
     retried: set[int] = set()
 
     def attempt(h: int) -> bool:
-        nonlocal best_h, warm
+        nonlocal best_h
         cold = best_h is None
-        if best_h is not None:
-            src = (results[best_h].x, best_h)
-        else:
-            src = warm if warm is not None else (None, None)
+        # warm start only from a feasible trajectory; a failed iterate makes a poor start
+        src = (results[best_h].x, best_h) if best_h is not None else (None, None)
         res = solve_at(h, src[0], src[1])
         results[h] = res
         tried[h] = res.status
@@ -132,8 +130,6 @@ def search_horizon(
             cold_failures.add(h)
         else:
             cold_failures.discard(h)
-        if res.x is not None and res.status != "linear_infeasible":
-            warm = (res.x, h)
         if res.feasible and (best_h is None or h < best_h):
             best_h = h
         return res.feasible
@@ -171,19 +167,15 @@ def search_horizon(
                 hi_good = mid
             else:
                 lo_bad = mid
-        if lo_bad < 1:
-            break
-        if lo_bad not in tried:  # below a horizon that a retry just proved feasible
-            if attempt(lo_bad):
-                hi_good, lo_bad = lo_bad, lo_bad - 1
-                continue
-            break
         # A non-linear failure from a cold start (no feasible trajectory to start from) may be a
-        # local minimum of the SQP: retry it once from the neighbouring feasible solution.
-        if lo_bad in cold_failures and lo_bad not in retried:
+        # local minimum of the SQP: retry it once from the neighbouring feasible solution, and
+        # if it succeeds, bisect down to the next failure below it.
+        if lo_bad >= 1 and lo_bad in cold_failures and lo_bad not in retried:
             retried.add(lo_bad)
             if attempt(lo_bad):
-                hi_good, lo_bad = lo_bad, lo_bad - 1
+                hi_good = lo_bad
+                below = [k for k, st in tried.items() if k < lo_bad and st != "feasible"]
+                lo_bad = max(below, default=0)
                 continue
         break
     return HorizonSearchResult(hi_good, results[hi_good], tried, h_max=h_max)

@@ -22,7 +22,7 @@ import logging
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -425,7 +425,10 @@ def plan(
                 x0 = _line_guess(start_q, goal_q, horizon, n, dt)
             else:
                 x0 = interpolate_warm_start(warm_x, warm_h, horizon, n)
-        res = run_sqp(qp, constraints, x0, trust_scale, settings.sqp)
+        sqp_settings = settings.sqp
+        if warm_x is None:
+            sqp_settings = replace(sqp_settings, max_iterations=sqp_settings.cold_max_iterations)
+        res = run_sqp(qp, constraints, x0, trust_scale, sqp_settings)
         if res.status == "qp_failure" and warm_x is not None:
             # numerical trouble from the interpolated warm start: retry from the straight line
             retry = run_sqp(

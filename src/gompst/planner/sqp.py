@@ -16,6 +16,10 @@ violations):
   drop below ``stall_ratio`` × its value at the start of this penalty level (a local minimum of
   the violation, e.g. an arm threaded through a box): then the horizon is declared infeasible.
 
+The QP aims at ``upper − linearisation_margin`` (the bound tightened by a small margin, in the
+row's units: 1 mm, 1e-3 probability, 1e-3 m/s²), so a step lands inside the true bound instead of
+creeping towards it over many iterations; the model merit counts only the slack beyond that margin.
+
 Iteration 0 is a projection: a QP with an (effectively) unbounded trust box from the warm start,
 which need not satisfy the dynamics (retried with a smaller box, ``projection_trust_retry``, if
 the solver fails numerically). If that QP is infeasible, the *linear* constraints (limits,
@@ -45,9 +49,13 @@ __all__ = ["SQPResult", "SQPSettings", "constraint_columns", "default_trust_scal
 
 @dataclass(frozen=True)
 class SQPSettings:
-    """Trust-region / penalty parameters. Trust sizes are multiples of ``trust_scale`` (18,)."""
+    """Trust-region / penalty parameters. Trust sizes are multiples of ``trust_scale`` (18,).
+
+    ``cold_max_iterations`` caps a solve that starts without a feasible neighbouring horizon
+    (the horizon search retries such a failure warm-started, see ``horizon``)."""
 
     max_iterations: int = 25
+    cold_max_iterations: int = 8
     trust_initial: float = 0.3
     trust_min: float = 1e-3
     trust_max: float = 2.0
@@ -59,6 +67,7 @@ class SQPSettings:
     penalty_growth: float = 10.0
     penalty_max: float = 1e8
     constraint_tol: float = 1e-4
+    linearisation_margin: float = 1e-3
     improvement_tol: float = 1e-5
     projection_trust: float = 1e3
     projection_trust_retry: float = 10.0
@@ -143,11 +152,12 @@ def run_sqp(
     weight = float(qp.weight.value)
     scale = np.broadcast_to(trust_scale, (n, 18))
     timings = {"linearise_s": 0.0, "qp_s": 0.0}
+    margin = settings.linearisation_margin
     solves = 0
 
     def linearisation(values: Sequence[ConstraintValue]):
         return [
-            (v.value - v.upper, v.jacobian[:, :, c], None)
+            (v.value - v.upper + margin, v.jacobian[:, :, c], None)
             for v, c in zip(values, cols, strict=True)
         ]
 
@@ -203,7 +213,9 @@ def run_sqp(
                     "qp_failure", x, viol_max, iterations, solves, f"QP: {sol.status}", timings
                 )
             continue
-        model_merit = smooth(sol.x) + penalty * sol.slack_total
+        # linearised violation of the true bound: the slack beyond the tightening margin
+        lin_viol = sum(float(np.sum(np.maximum(sl - margin, 0.0))) for sl in sol.slack)
+        model_merit = smooth(sol.x) + penalty * lin_viol
         predicted = merit - model_merit
         log.debug(
             "it %d: merit %.6g model %.6g viol %.3g trust %.3g penalty %.3g",

@@ -1,0 +1,81 @@
+"""Issue 3 calibration properties that are quick to check (the rest are `slow`)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from gompst.cell.calibration import (
+    failure_boundary,
+    pressure_lead,
+    pull_test,
+    pulse,
+    static_hold,
+)
+from gompst.cell.lift import LiftRequest
+
+
+def test_history_short_pulse_survived_sustained_fails(runner):
+    """Property 5: the same 30 N peak pull, 60 ms long vs 440 ms long, 1.3 kg top-down."""
+    short = pull_test(runner, 1.3, 0.0, pulse(30.0, 0.35, 0.02, 0.02), duration_s=0.6)
+    sustained = pull_test(runner, 1.3, 0.0, pulse(30.0, 0.35, 0.40, 0.02), duration_s=0.6)
+    assert not short.failed
+    assert sustained.failed
+    # the short pulse did load the seal: vacuum dipped, then recovered
+    static = 101325.0 - short.manifold_pa[0]
+    dip = 101325.0 - short.manifold_pa.max()
+    assert dip < 0.9 * static
+    assert 101325.0 - short.manifold_pa[-1] == pytest.approx(static, rel=0.02)
+
+
+@pytest.mark.parametrize(("mass", "angle", "j_max"), [(2.0, 0.0, 2000.0), (1.7, 0.0, 500.0)])
+def test_pressure_drops_well_before_separation_at_the_boundary(runner, mass, angle, j_max):
+    """Property 4 for peel failures at the boundary: ≥ 10 % sensed drop ≥ 30 ms before."""
+    grid = np.array([3, 4, 5, 6, 8, 10, 12, 15, 18, 22, 26, 30, 35, 40], dtype=float)
+    a_fail = failure_boundary(runner, mass, angle, j_max, grid, seed=0)
+    assert a_fail is not None
+    res = runner.run(LiftRequest(mass, angle, a_fail, j_max, 0), keep_record=True)
+    lead = pressure_lead(res.record)
+    assert lead.lead_s is not None
+    assert lead.lead_s >= 0.030
+
+
+def test_pressure_drop_precedes_every_separation(runner):
+    """Property 4, weaker form, for any failing lift: the sensor sees the drop first."""
+    n_failed = 0
+    for k, (mass, angle, a, j) in enumerate(
+        [(1.3, 90.0, 40.0, 2000.0), (2.0, 90.0, 10.0, 150.0), (1.5, 45.0, 30.0, 1000.0)]
+    ):
+        res = runner.run(LiftRequest(mass, angle, a, j, seed=k), keep_record=True)
+        if res.failed:
+            n_failed += 1
+            lead = pressure_lead(res.record)
+            assert lead.lead_s is not None
+            assert lead.lead_s > 0.005
+    assert n_failed >= 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mass", [1.3, 1.5, 1.6, 1.7, 2.0, 2.2])
+def test_static_hold_lasts_10_s_at_every_angle(runner, mass):
+    """Property 1 (nominal cell)."""
+    for angle in (0.0, 45.0, 90.0):
+        rec = static_hold(runner, mass, angle, 10.0)
+        assert not rec.failed, (mass, angle)
+        assert rec.separation_m.max() < 2e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("angle", [0.0, 90.0])
+def test_failure_boundary_moves_with_mass(runner, angle):
+    """Property 3: the lowest failing a_max does not rise with mass (heavier fails sooner)."""
+    grid = np.array([2, 3, 4, 5, 6, 8, 10, 12, 15, 18, 22, 26, 30, 35, 40], dtype=float)
+    for j_max in (150.0, 500.0, 2000.0):
+        bounds = []
+        for mass in (1.3, 1.5, 1.7, 2.0):
+            a = failure_boundary(runner, mass, angle, j_max, grid, seed=0)
+            bounds.append(np.inf if a is None else a)
+        assert all(b <= a for a, b in itertools.pairwise(bounds)), (j_max, bounds)
+        assert bounds[-1] < bounds[0] or bounds[0] == np.inf, (j_max, bounds)
