@@ -110,3 +110,15 @@ def test_bad_lift_request_names_the_field(runner, field, kwargs):
     base.update(kwargs)
     with pytest.raises(CellInputError, match=field):
         runner.run(LiftRequest(**base))
+
+
+def test_true_specific_force_matches_pinocchio_on_the_executed_motion(runner, robot):
+    """The cell's recorded tool specific force (MuJoCo) equals s = R_toolᵀ(a − g) computed by
+    pinocchio from the recorded true joint state (q, q̇, q̈) — the quantity the learner uses."""
+    from gompst.robot.specific_force import specific_force
+
+    res = runner.run(LiftRequest(1.5, 45.0, 10.0, 300.0, seed=2), keep_record=True)
+    rec = res.record
+    s = specific_force(robot, rec.joint_q, rec.joint_qd, rec.joint_qdd)
+    assert np.max(np.abs(rec.specific_force_tool)) > 12.0
+    assert np.allclose(s, rec.specific_force_tool, atol=0.05)

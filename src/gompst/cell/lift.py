@@ -298,6 +298,7 @@ class LiftRunner:
         idx = np.minimum(np.round(record.joint_t / dt).astype(int), len(record.truth_t) - 1)
         arrays = {
             "timestamp": record.joint_t,
+            "qdd": record.joint_qdd,
             "specific_force": record.specific_force_tool,
             "p_manifold_kpa": record.manifold_pa[idx] / 1e3,
             "fine_timestamp": record.truth_t,

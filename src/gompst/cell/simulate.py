@@ -57,6 +57,7 @@ class RunRecord:
     joint_t: np.ndarray  # (N,) 125 Hz
     joint_q: np.ndarray  # (N, 6) actual positions
     joint_qd: np.ndarray  # (N, 6) actual velocities
+    joint_qdd: np.ndarray  # (N, 6) true accelerations (MuJoCo's qacc at the sample)
     pressure_t: np.ndarray  # (K,) sensor clock
     pressure_pa: np.ndarray  # (K,) sensor readings (absolute)
     specific_force_tool: np.ndarray  # (N, 3) true s = R_toolᵀ(a − g) of the tool origin, m/s²
@@ -181,6 +182,7 @@ def simulate(
     jt = np.empty(n_ticks)
     jq = np.empty((n_ticks, 6))
     jqd = np.empty((n_ticks, 6))
+    jqdd = np.empty((n_ticks, 6))
     sf = np.empty((n_ticks, 3))
     tt = np.empty(n_total)
     man = np.empty(n_total)
@@ -291,6 +293,7 @@ def simulate(
             mujoco.mj_rnePostConstraint(m, d)
             mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_XBODY, gb, acc6, 1)
             sf[n_rec_ticks] = acc6[3:]
+            jqdd[n_rec_ticks] = d.qacc[:6]
             n_rec_ticks += 1
         if d.ncon and collision is None:
             for c in range(d.ncon):
@@ -316,6 +319,7 @@ def simulate(
         joint_t=jt[:n_rec_ticks].copy(),
         joint_q=jq[:n_rec_ticks].copy(),
         joint_qd=jqd[:n_rec_ticks].copy(),
+        joint_qdd=jqdd[:n_rec_ticks].copy(),
         pressure_t=pt,
         pressure_pa=pv,
         specific_force_tool=sf[:n_rec_ticks].copy(),

@@ -104,13 +104,15 @@ def search_horizon(
     h_initial: int,
     h_max: int,
     growth: float = 1.2,
+    h_floor: int = 0,
 ) -> HorizonSearchResult:
     """Bracket-and-bisect for the smallest feasible horizon.
 
     ``solve_at(H, warm_x, warm_H)`` returns an object with ``.feasible``, ``.status`` and ``.x``
     (the SQP result); ``warm_x``/``warm_H`` is the smallest feasible trajectory so far to
     interpolate from (None: a cold start).
-    ``h_initial ≥ 1``; horizons above ``h_max`` are never tried.
+    ``h_initial ≥ 1``; horizons above ``h_max`` or at most ``h_floor`` (known infeasible, e.g.
+    shorter than a proven lower bound) are never tried.
     """
     tried: dict[int, str] = {}
     results: dict[int, object] = {}
@@ -134,11 +136,11 @@ def search_horizon(
             best_h = h
         return res.feasible
 
-    h = max(1, min(h_initial, h_max))
+    h = max(h_floor + 1, 1, min(h_initial, h_max))
     lo_bad: int | None = None
     if attempt(h):
         hi_good = h
-        while hi_good > 1:
+        while hi_good > h_floor + 1:
             cand = hi_good - 1
             if attempt(cand):
                 hi_good = cand
@@ -146,7 +148,7 @@ def search_horizon(
                 lo_bad = cand
                 break
         if lo_bad is None:
-            lo_bad = 0
+            lo_bad = h_floor
     else:
         lo_bad = h
         while True:
@@ -175,7 +177,7 @@ def search_horizon(
             if attempt(lo_bad):
                 hi_good = lo_bad
                 below = [k for k, st in tried.items() if k < lo_bad and st != "feasible"]
-                lo_bad = max(below, default=0)
+                lo_bad = max(below, default=h_floor)
                 continue
         break
     return HorizonSearchResult(hi_good, results[hi_good], tried, h_max=h_max)

@@ -419,6 +419,19 @@ def plan(
             linear_ok["min"] = min(linear_ok["min"], horizon)
             if warm_x is None:
                 x0 = sol.x
+        if x0 is not None and collision is not None and len(constraints) > 1:
+            # Cold start with suction rows: first clear the obstacles with collision rows only
+            # (J-GOMP, cheap and quick); the suction-limited SQP then starts collision-free
+            # instead of having to drag the arm out of a wall in small trust-region steps.
+            cqp = cache.get(QPStructure(n, (qp.structure.groups[0],), settings.solver))
+            cqp.set_problem(limits, start_q, goal_q, horizon)
+            pre = run_sqp(cqp, [collision], x0, trust_scale, settings.sqp)
+            stats["iterations"] += pre.iterations
+            stats["qp_solves"] += pre.qp_solves
+            stats["linearise_s"] += pre.timings.get("linearise_s", 0.0)
+            stats["qp_s"] += pre.timings.get("qp_s", 0.0)
+            if pre.feasible:
+                x0 = pre.x
         qp.set_problem(limits, start_q, goal_q, horizon)
         if x0 is None:
             if warm_x is None:
@@ -450,7 +463,10 @@ def plan(
         log.info("H=%d: %s (%d QPs) %s", horizon, res.status, res.qp_solves, res.reason)
         return res
 
-    search = search_horizon(solve_at, h0, h_max, settings.horizon_growth)
+    # Floor: the discrete motion cannot beat Ruckig's continuous time-optimal one by more than a
+    # step (measured: it never beats it at all); 3 steps below is certainly infeasible.
+    h_floor = max(0, h0 - 3)
+    search = search_horizon(solve_at, h0, h_max, settings.horizon_growth, h_floor=h_floor)
     stats["compile_s"] = sum(qp.stats.compile_time_s for qp in new_qps)
     timings = {k: float(v) for k, v in stats.items() if k.endswith("_s")}
     timings["ruckig_time_s"] = t_ruckig
