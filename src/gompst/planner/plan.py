@@ -463,8 +463,10 @@ def plan(
         log.info("H=%d: %s (%d QPs) %s", horizon, res.status, res.qp_solves, res.reason)
         return res
 
-    # Floor: the discrete motion cannot beat Ruckig's continuous time-optimal one by more than a
-    # step (measured: it never beats it at all); 3 steps below is certainly infeasible.
+    # Floor: the discrete J-GOMP motion (which has no obstacles or suction rows to slow it) was
+    # never measured faster than Ruckig's continuous time-optimal one (test_qp_sqp); horizons 3
+    # steps below are not tried (the accelerations may jump by j_max·dt at a step, so this is a
+    # measured, not a proven, bound — hence the slack).
     h_floor = max(0, h0 - 3)
     search = search_horizon(solve_at, h0, h_max, settings.horizon_growth, h_floor=h_floor)
     stats["compile_s"] = sum(qp.stats.compile_time_s for qp in new_qps)
