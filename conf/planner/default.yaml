@@ -8,7 +8,7 @@ max_motion_time_s: 6.0         # the horizon search gives up above this motion t
 horizon_growth: 1.2            # geometric growth of H while bracketing the smallest feasible H
 capacity_block: 8              # compiled QPs hold N = multiple of this many waypoints (reuse)
 suction_capacity_factor: 1.15  # with a suction constraint, size the QP for H up to this x Ruckig
-solver: CLARABEL               # CLARABEL (default) or OSQP
+solver: CLARABEL               # QP solver (OSQP measured unreliable here: docs/planner.md)
 sqp:                           # trust region / l1 penalty (gompst.planner.sqp.SQPSettings)
   max_iterations: 25
   trust_initial: 0.3           # trust box in units of (1 rad, qd_max, qdd_max)

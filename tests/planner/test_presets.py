@@ -94,9 +94,11 @@ def test_lower_d_safe_is_never_faster(robot, params, qp_cache, shear5_path, name
     problem = _problem(name)
     times = [
         _plan(robot, params, qp_cache, problem, "gompst", shear5_path, d).motion_time_s
-        for d in (0.9, 0.5, 0.2)
+        for d in (0.9, 0.5, 0.05)
     ]
     assert times == sorted(times), times
+    if name == "transport_0.8m":  # the shortest transport lifts hardest: 0.05 binds there
+        assert times[-1] > times[0], times
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
@@ -105,4 +107,4 @@ def test_lower_acceleration_bound_is_never_faster(robot, params, qp_cache, name)
     slow = dataclasses.replace(robot, qdd_max=0.6 * robot.qdd_max)
     fast = _plan(robot, params, qp_cache, problem, "jgomp").motion_time_s
     slower = _plan(slow, params, qp_cache, problem, "jgomp").motion_time_s
-    assert slower >= fast
+    assert slower > fast

@@ -154,9 +154,10 @@ class PlannerSettings:
                 raise ConfigError(f"config key 'planner.sqp.{key}' is not an SQP setting")
         sqp = SQPSettings(**{k: type(getattr(SQPSettings(), k))(v) for k, v in sqp_cfg.items()})
         settings = cls(**values, sqp=sqp)
-        if settings.solver not in ("CLARABEL", "OSQP"):
+        if settings.solver != "CLARABEL":
             raise ConfigError(
-                f"config key 'planner.solver' must be CLARABEL or OSQP, got {settings.solver}"
+                f"config key 'planner.solver' must be CLARABEL, got {settings.solver!r} (OSQP "
+                "was measured unreliable on these QPs: docs/planner.md)"
             )
         if settings.horizon_growth <= 1.0:
             raise ConfigError("config key 'planner.horizon_growth' must be > 1")
@@ -391,11 +392,15 @@ def plan(
             GroupStructure(c.name, np.asarray(v.index), cc)
             for c, v, cc in zip(constraints, values, cols, strict=True)
         )
-        before = cache.compiles
-        qp = cache.get(QPStructure(n, groups, settings.solver))
-        if cache.compiles != before:
-            new_qps.append(qp)
+        qp = get_qp(QPStructure(n, groups, settings.solver))
         state["qp"] = qp
+        return qp
+
+    def get_qp(structure: QPStructure):
+        before = cache.compiles
+        qp = cache.get(structure)
+        if cache.compiles != before:
+            new_qps.append(qp)  # compiled during this plan: its compile time is ours
         return qp
 
     def solve_at(horizon: int, warm_x: np.ndarray | None, warm_h: int | None) -> SQPResult:
@@ -406,7 +411,7 @@ def plan(
             # The linear part alone (J-GOMP in free space) in the cheaper group-free QP: proves a
             # too-short horizon infeasible in one small solve, and gives a cold start a
             # dynamically consistent, minimum-acceleration initial trajectory.
-            lin = cache.get(QPStructure(n, (), settings.solver))
+            lin = get_qp(QPStructure(n, (), settings.solver))
             lin.set_problem(limits, start_q, goal_q, horizon)
             lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
             sol = lin.solve()
@@ -423,7 +428,7 @@ def plan(
             # Cold start with suction rows: first clear the obstacles with collision rows only
             # (J-GOMP, cheap and quick); the suction-limited SQP then starts collision-free
             # instead of having to drag the arm out of a wall in small trust-region steps.
-            cqp = cache.get(QPStructure(n, (qp.structure.groups[0],), settings.solver))
+            cqp = get_qp(QPStructure(n, (qp.structure.groups[0],), settings.solver))
             cqp.set_problem(limits, start_q, goal_q, horizon)
             pre = run_sqp(cqp, [collision], x0, trust_scale, settings.sqp)
             stats["iterations"] += pre.iterations
