@@ -188,6 +188,7 @@ def simulate(
     man = np.empty(n_total)
     cupp = np.empty((n_total, 4))
     sep = np.empty(n_total)
+    lips = np.empty(n_total, dtype=np.int8)
     acc6 = np.zeros(6)
     mfull = np.zeros((m.nv, m.nv))
     jacp = np.zeros((3, m.nv))
@@ -280,6 +281,7 @@ def simulate(
         man[step] = state.p_manifold
         cupp[step] = state.p_cup
         sep[step] = s
+        lips[step] = int(np.count_nonzero(state.compression > 0.0))
         if t_sep is None and s > physics.separation_m:
             t_sep = t
             if stop_after_failure_s is not None:
@@ -338,5 +340,6 @@ def simulate(
             "warnings": {k: v for k, v in warnings.items() if v},
             "p_cup_static_pa": p_cup0,
             "p_manifold_static_pa": p_man0,
+            "lips": lips[:n].copy(),
         },
     )
