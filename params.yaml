@@ -132,9 +132,9 @@ cell:
     seal_compression_mm: 0.6
     peel_length_mm: 0.2
     shear_peel_ratio: 0.1
-    peel_time_constant_s: 0.025
+    peel_time_constant_s: 0.04
     slip_limit_mm: 0.4
-    slip_leak_mm2_per_mm: 1.0
+    slip_leak_mm2_per_mm: 0.5
   block:
     placement_offset_mm: 3.0
     yaw_offset_deg: 3.0

@@ -175,7 +175,9 @@ def boundary(runner: LiftRunner, out_dir: Path, masses, j_values) -> tuple[dict,
 
 
 def leads(runner: LiftRunner, out_dir: Path, requests: list[LiftRequest]) -> dict:
-    """Property 4: sensed 10 % vacuum drop before the true separation, at the boundary."""
+    """Property 4: sensed 10 % vacuum drop before the true separation (grasp lost: no cup
+    holding), at the boundary; ``drop_after_separation_ms``: the 10 mm drop confirmation after
+    it."""
     rows = []
     for req in requests:
         res = runner.run(req, keep_record=True)
@@ -187,6 +189,9 @@ def leads(runner: LiftRunner, out_dir: Path, requests: list[LiftRequest]) -> dic
                 "a_max": req.a_max,
                 "j_max": req.j_max,
                 "lead_ms": None if lead.lead_s is None else round(1e3 * lead.lead_s, 1),
+                "drop_after_separation_ms": round(
+                    1e3 * (res.record.t_drop_s - res.record.t_separation_s), 1
+                ),
             }
         )
     values = np.array([r["lead_ms"] for r in rows if r["lead_ms"] is not None], dtype=float)
@@ -212,6 +217,11 @@ def leads(runner: LiftRunner, out_dir: Path, requests: list[LiftRequest]) -> dic
         "median_ms": float(np.median(values)) if len(values) else None,
         "min_ms": float(values.min()) if len(values) else None,
         "fraction_at_least_30ms": float(np.mean(values >= 30.0)) if len(values) else None,
+        "percentiles_ms": (
+            {str(q): float(np.percentile(values, q)) for q in (5, 25, 50, 75, 95)}
+            if len(values)
+            else None
+        ),
         "all_have_a_drop": bool(len(values) == len(rows)),
     }
 

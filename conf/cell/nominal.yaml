@@ -43,9 +43,13 @@ cup:
   seal_compression_mm: 0.6     # seal limit: below this lip compression the interface starts to leak
   peel_length_mm: 0.2          # leak area grows as exp(lost compression / this) (Persson & Yang 2008)
   shear_peel_ratio: 0.1        # lip edge lift per unit shear deflection (short stiff flat-cup wall)
-  peel_time_constant_s: 0.025  # viscoelastic lip: peel front / reseal time (elastomer, tens of ms)
+  peel_time_constant_s: 0.04   # viscoelastic lip (elastomer relaxation, tens to ~100 ms): the whole
+                               # interface leak (peel + slip channels) follows its target with it,
+                               # a progressive leak over tens of ms before the vent (paper: cups
+                               # deform > 0.1 s before failing); was 25 ms, too fast a warning
   slip_limit_mm: 0.4           # lip sliding past this distance breaks the lip's contact line
-  slip_leak_mm2_per_mm: 1.0    # leak area per mm of slip beyond the slip limit
+  slip_leak_mm2_per_mm: 0.5    # leak area per mm of slip beyond the slip limit: a channel of the
+                               # ~1 mm lip contact width by ~0.5 mm mean lift of a sliding lip edge
 
 block:
   placement_offset_mm: 3.0     # grasp offset of the block centre from the gripper axis, per axis, +-
@@ -60,7 +64,9 @@ sensor:                        # Adafruit MPRLS on the manifold
   quantum_kpa: 0.01            # the MPRLS reports hPa with two decimals
 
 outcome:
-  separation_mm: 10.0          # block moved 1 cm from its grasp pose in the gripper: the lips are off it
+  separation_mm: 10.0          # drop confirmation only: block moved 1 cm from its grasp pose. The
+                               # true separation (t_fail_s) is earlier: the grasp is lost when no
+                               # cup holds (lip on the face with >= 5 % of its static vacuum)
   settle_s: 0.25               # rest at the start of every run (grasp confirmed, pressure steady)
 
 execute:                       # running a planned trajectory (evaluation)

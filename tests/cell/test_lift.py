@@ -94,6 +94,32 @@ def test_raw_log_contents_and_truth(runner, tmp_path):
 
 
 @pytest.mark.parametrize(
+    ("mass", "angle", "a_max", "j_max"), [(2.0, 0.0, 30.0, 1000.0), (1.5, 90.0, 14.0, 500.0)]
+)
+def test_true_separation_is_the_grasp_loss_and_the_drop_confirms_it(
+    runner, tmp_path, mass, angle, a_max, j_max
+):
+    """t_fail_s is the start of the no-cup-holding interval that ends in the drop; the 10 mm
+    displacement (t_drop_s) comes after it."""
+    res = runner.run(LiftRequest(mass, angle, a_max, j_max, seed=3), tmp_path, keep_record=True)
+    assert res.failed
+    rec = res.record
+    truth = json.loads((res.log_dir / "truth.json").read_text())
+    assert truth["t_fail_s"] == truth["t_separation_s"] == pytest.approx(res.t_fail_s)
+    assert truth["t_drop_s"] == pytest.approx(res.t_drop_s)
+    assert res.t_fail_s < res.t_drop_s < res.t_fail_s + 0.06
+    t, held = rec.truth_t, rec.cups_holding
+    k_sep = int(np.searchsorted(t, res.t_fail_s - 1e-9))
+    k_drop = int(np.searchsorted(t, res.t_drop_s - 1e-9))
+    assert held[k_sep - 1] > 0
+    assert np.all(held[k_sep : k_drop + 1] == 0)
+    if angle == 0.0:  # a peel failure: the lips let go while the block is still close
+        assert rec.separation_m[k_sep] < 0.5 * runner.cell.separation_mm * 1e-3
+    with np.load(res.log_dir / "truth.npz") as npz:
+        assert np.array_equal(npz["fine_cups_holding"], held)
+
+
+@pytest.mark.parametrize(
     ("field", "kwargs"),
     [
         ("mass_kg", {"mass_kg": 0.0}),

@@ -54,11 +54,14 @@ def test_values_are_network_on_padded_windows(robot, make_trajectory, h):
         assert np.abs(dense[0, 0]).max() > 0.0
 
 
+@pytest.mark.parametrize("scale", ["probability", "logit"])
 @pytest.mark.parametrize(("h", "seed"), [(1, 11), (6, 12)])
-def test_dense_jacobian_matches_finite_differences(robot, make_trajectory, fd_jacobian, h, seed):
+def test_dense_jacobian_matches_finite_differences(
+    robot, make_trajectory, fd_jacobian, h, seed, scale
+):
     n = 10
     q, qd, qdd = make_trajectory(robot, n, seed=seed)
-    con = LearnedSuctionConstraint(robot, make_net(h, seed), mass_kg=1.7, d_safe=0.5)
+    con = LearnedSuctionConstraint(robot, make_net(h, seed), mass_kg=1.7, d_safe=0.5, scale=scale)
     out = con.evaluate(q, qd, qdd)
     dense = out.dense_jacobian(n)
     fd = fd_jacobian(lambda a, b, c: con.values(a, b, c).value, q, qd, qdd, eps=1e-6)
@@ -67,19 +70,37 @@ def test_dense_jacobian_matches_finite_differences(robot, make_trajectory, fd_ja
     np.testing.assert_allclose(dense, fd, atol=1e-6 * max(scale, 1.0), rtol=1e-4)
 
 
-def test_one_pass_gradient_equals_vmap_jacrev():
+@pytest.mark.parametrize("scale", ["probability", "logit"])
+def test_one_pass_gradient_equals_vmap_jacrev(scale):
     rng = np.random.default_rng(5)
     h = 6
-    net = make_net(h, seed=2)
+    net = make_net(h, seed=2).double().eval()
     con = LearnedSuctionConstraint.__new__(LearnedSuctionConstraint)
-    con.h, con.mass_kg = h, 1.3
-    con._net = net.double().eval()
+    con.h, con.mass_kg, con.scale = h, 1.3, scale
+    con._net = net
+    f = net.logits if scale == "logit" else net
     s = rng.normal([0, 0, -9.81], 5.0, size=(20, 3))
     g, grad = con.value_and_input_gradient(s)
     x = torch.from_numpy(network_inputs(s, 1.3, h))
-    jac = torch.func.vmap(torch.func.jacrev(lambda v: con._net(v[None])[0]))(x)
+    jac = torch.func.vmap(torch.func.jacrev(lambda v: f(v[None])[0]))(x)
     np.testing.assert_allclose(grad.reshape(20, -1), jac[:, : 3 * h].detach().numpy(), atol=1e-12)
-    np.testing.assert_allclose(g, con._net(x).detach().numpy(), atol=1e-12)
+    np.testing.assert_allclose(g, f(x).detach().numpy(), atol=1e-12)
+
+
+def test_logit_scale_has_the_same_feasible_set(robot, make_trajectory):
+    q, qd, qdd = make_trajectory(robot, 12, seed=21)
+    net = make_net(6, seed=4)
+    for d_safe in (0.05, 0.5, 0.95):
+        prob = LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=d_safe)
+        logit = LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=d_safe, scale="logit")
+        p, z = prob.values(q, qd, qdd), logit.values(q, qd, qdd)
+        np.testing.assert_allclose(1.0 / (1.0 + np.exp(-z.value)), p.value, rtol=1e-9, atol=1e-12)
+        assert logit.upper_bound == pytest.approx(np.log(d_safe / (1.0 - d_safe)))
+        np.testing.assert_array_equal(p.value <= p.upper, z.value <= z.upper)
+    with pytest.raises(ValueError, match="d_safe must be > 0"):
+        LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=0.0, scale="logit")
+    with pytest.raises(ValueError, match="scale must be"):
+        LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=0.5, scale="odds")
 
 
 def test_bad_arguments(robot, tmp_path):

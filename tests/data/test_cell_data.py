@@ -61,7 +61,8 @@ def test_pressure_rule_against_cell_truth(ingested):
     # sensor's lag puts the 95 %-of-rise point 3-12 ms after the venting)
     assert acc["vs_venting"]["within_2_joint_periods"] >= 0.95
     assert acc["vs_venting"]["error_min_s"] > -0.006  # never before the cups vent
-    # the cell's separation (block drifted clear of the lips) follows the venting: the label
-    # window is still the right one within 2 planner steps
+    # the cell's true separation is the loss of the grasp (no cup holding: lips off the face or
+    # vented), which the rule finds as it finds the venting: a few ms late, never early
+    assert acc["vs_separation"]["within_2_joint_periods"] >= 0.95
+    assert acc["vs_separation"]["error_min_s"] > -0.006
     assert acc["vs_separation"]["within_2_t_step"] >= 0.95
-    assert acc["vs_separation"]["error_max_s"] < 2 * 0.006  # never late

@@ -1,8 +1,9 @@
 """``gompst lift`` and ``gompst execute``: the virtual test cell from the command line.
 
 ``gompst lift --mass KG --angle-deg A --a-max X --j-max Y [--seed S] [--log-dir DIR]`` runs one
-data-collection lift; last stdout line: ``failed``, ``t_fail_s`` (true separation time, log
-clock), ``peak_specific_force`` (m/s²), ``motion_time_s``, ``log_dir``.
+data-collection lift; last stdout line: ``failed``, ``t_fail_s`` (true separation time: grasp
+lost, log clock), ``t_drop_s`` (drop confirmed), ``peak_specific_force`` (m/s²),
+``motion_time_s``, ``log_dir``.
 
 ``gompst execute --traj TRAJ.npz --problem FILE --mass KG [--trials N] [--seed S]`` runs a
 trajectory N times with per-trial randomisation; last stdout line: ``trials``, ``successes``,
@@ -91,6 +92,7 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
     payload = {
         "failed": result.failed,
         "t_fail_s": result.t_fail_s,
+        "t_drop_s": result.t_drop_s,
         "peak_specific_force": round(result.peak_specific_force, 4),
         "motion_time_s": round(result.motion_time_s, 4),
         "saturated_steps": result.saturated_steps,

@@ -41,7 +41,8 @@ class Outcome(enum.Enum):
 class TrialResult:
     """One executed trial.
 
-    ``outcome``: DROPPED if the block separated (``t_fail_s`` from the motion start), else
+    ``outcome``: DROPPED if the block separated (``t_fail_s`` from the motion start: the grasp
+    was lost, no cup holding; ``t_drop_s``: the drop confirmed, block 10 mm away), else
     COLLISION if arm, gripper or block touched an obstacle (``collided_with`` = (body, obstacle),
     ``t_collision_s``), else TORQUE_SATURATION if any commanded torque hit the UR5's limits, else
     HELD. A collision that happens before a drop makes the outcome COLLISION.
@@ -57,6 +58,7 @@ class TrialResult:
     max_torque_ratio: float
     tracking_error_rad: float
     motion_time_s: float
+    t_drop_s: float | None = None
 
     @property
     def success(self) -> bool:
@@ -67,6 +69,7 @@ class TrialResult:
             "trial": self.trial,
             "outcome": self.outcome.value,
             "t_fail_s": self.t_fail_s,
+            "t_drop_s": self.t_drop_s,
             "collided_with": list(self.collided_with) if self.collided_with else None,
             "t_collision_s": self.t_collision_s,
             "saturated_steps": self.saturated_steps,
@@ -196,6 +199,7 @@ class Executor:
             max_torque_ratio=record.max_torque_ratio,
             tracking_error_rad=record.tracking_error_rad,
             motion_time_s=setpoints.duration_s,
+            t_drop_s=None if record.t_drop_s is None else record.t_drop_s - t0,
         )
         return result, (record if keep_record else None)
 

@@ -85,9 +85,10 @@ class LiftRequest:
 
 @dataclass(frozen=True)
 class LiftResult:
-    """Outcome of one lift. ``t_fail_s`` is the true separation time on the log clock (None if
-    held); ``peak_specific_force`` is max ‖s‖ (m/s², gravity included) of the true tool motion
-    during the lift and hold."""
+    """Outcome of one lift. ``t_fail_s`` is the true separation time on the log clock (the grasp
+    is lost: no cup holds; None if held), ``t_drop_s`` the drop confirmation (block moved
+    ``outcome.separation_mm`` from its grasp pose); ``peak_specific_force`` is max ‖s‖ (m/s²,
+    gravity included) of the true tool motion during the lift and hold."""
 
     failed: bool
     t_fail_s: float | None
@@ -96,6 +97,7 @@ class LiftResult:
     motion_time_s: float
     saturated_steps: int
     record: RunRecord | None = field(default=None, compare=False, repr=False)
+    t_drop_s: float | None = None
 
 
 def grasp_rotation(angle_deg: float) -> np.ndarray:
@@ -259,6 +261,7 @@ class LiftRunner:
             motion_time_s=sp.duration_s,
             saturated_steps=record.saturated_steps,
             record=record if keep_record else None,
+            t_drop_s=record.t_drop_s,
         )
 
     def write_log(self, request: LiftRequest, record: RunRecord, parent: Path) -> Path:
@@ -287,7 +290,9 @@ class LiftRunner:
         )
         truth = {
             "failed": record.failed,
-            "t_fail_s": record.t_separation_s,
+            "t_fail_s": record.t_separation_s,  # true separation (grasp lost), log clock
+            "t_separation_s": record.t_separation_s,
+            "t_drop_s": record.t_drop_s,  # drop confirmed (block moved separation_mm)
             "t_motion_start_s": record.motion_start_s,
             "t_motion_end_s": record.motion_end_s,
             "collision": None if record.collision is None else list(record.collision),
@@ -306,6 +311,8 @@ class LiftRunner:
             "fine_p_cup_kpa": record.cup_pa / 1e3,
             "fine_separation_m": record.separation_m,
         }
+        if record.cups_holding is not None:
+            arrays["fine_cups_holding"] = record.cups_holding
         return write_raw_log(
             parent / request.lift_id,
             meta,

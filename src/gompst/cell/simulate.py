@@ -7,6 +7,13 @@ computed-torque inner loop (MuJoCo's own mass matrix and bias forces of the arm,
 UR's payload screen; the block's inertial load is a disturbance) tracks it at the physics rate.
 Torques are clipped to the UR5's effort limits and every clipped step is counted.
 
+**Truth.** The true separation ``t_separation_s`` is the instant the grasp is lost: the start
+of the interval, ending in the drop, in which no cup holds (a cup holds while its lip is on the
+block face, compression > 0, and it keeps ``HOLD_FRACTION`` of its static vacuum). The drop is
+confirmed (``t_drop_s``, the run counts as failed) when the block has moved ``separation_m``
+from its grasp pose in the gripper; if a cup still held then (a block dragged off by sliding),
+the separation is the drop itself.
+
 The suction model (:mod:`gompst.cell.suction`) is evaluated between ``mj_step1`` and
 ``mj_step2`` every physics step and its forces applied through ``xfrc_applied`` to the block and,
 opposite, to the gripper body.
@@ -67,16 +74,21 @@ class RunRecord:
     separation_m: np.ndarray  # (S,) block displacement from its grasp pose (tool frame)
     motion_start_s: float
     motion_end_s: float
-    t_separation_s: float | None
+    t_separation_s: float | None  # true separation: the grasp is lost (see :func:`simulate`)
     collision: tuple[float, str, str] | None  # (time, robot body, obstacle) of the first contact
     saturated_steps: int
     max_torque_ratio: float  # max |τ_cmd| / τ_max over the run (before clipping)
     tracking_error_rad: float  # max |q_ref − q| during the motion
     extras: dict = field(default_factory=dict)
+    t_drop_s: float | None = None  # drop confirmed (block ``separation_m`` from its grasp pose)
+    cups_holding: np.ndarray | None = None  # (S,) int, cups whose lip is on the face with vacuum
 
     @property
     def failed(self) -> bool:
         return self.t_separation_s is not None
+
+
+HOLD_FRACTION = 0.05  # a cup with less than 5 % of its static vacuum no longer holds
 
 
 def _steady_pressures(model: SuctionModel) -> tuple[float, float]:
@@ -121,7 +133,7 @@ def simulate(
         hold_after_s: time to keep holding the last setpoint after the motion.
         external_force: optional ``f(t) -> (3,)`` extra world force (N) on the block centroid
             (pull tests).
-        stop_after_failure_s: end the run this long after separation (None: run to the end).
+        stop_after_failure_s: end the run this long after the drop (None: run to the end).
     """
     m = scene.model
     dt = float(m.opt.timestep)
@@ -188,7 +200,7 @@ def simulate(
     man = np.empty(n_total)
     cupp = np.empty((n_total, 4))
     sep = np.empty(n_total)
-    lips = np.empty(n_total, dtype=np.int8)
+    holding = np.empty(n_total, dtype=np.int8)
     acc6 = np.zeros(6)
     mfull = np.zeros((m.nv, m.nv))
     jacp = np.zeros((3, m.nv))
@@ -200,7 +212,13 @@ def simulate(
     sq, sqd, sqdd = setpoints.q, setpoints.qd, setpoints.qdd
     k_last = sq.shape[0] - 1
     obstacle_geoms, robot_geoms = scene.obstacle_geoms, scene.robot_geoms
-    t_sep: float | None = None
+    t_sep: float | None = (
+        None  # grasp lost: the start of the no-cup-holding interval before the drop
+    )
+    t_drop: float | None = None  # drop confirmed: block moved ``separation_m`` from its grasp pose
+    t_lost: float | None = None  # start of the current interval in which no cup holds
+    # a cup holds while its lip is on the face and it keeps HOLD_FRACTION of its static vacuum
+    p_cup_hold = suction.p_atm - HOLD_FRACTION * (suction.p_atm - p_cup0)
     collision: tuple[float, str, str] | None = None
     saturated = 0
     max_ratio = 0.0
@@ -281,9 +299,15 @@ def simulate(
         man[step] = state.p_manifold
         cupp[step] = state.p_cup
         sep[step] = s
-        lips[step] = int(np.count_nonzero(state.compression > 0.0))
-        if t_sep is None and s > physics.separation_m:
-            t_sep = t
+        n_hold = int(np.count_nonzero((state.compression > 0.0) & (state.p_cup < p_cup_hold)))
+        holding[step] = n_hold
+        if n_hold:
+            t_lost = None
+        elif t_lost is None:
+            t_lost = t
+        if t_drop is None and s > physics.separation_m:
+            t_drop = t
+            t_sep = t if t_lost is None else t_lost
             if stop_after_failure_s is not None:
                 stop_at = min(n_total, step + round(stop_after_failure_s / dt) + 1)
         if tick:
@@ -307,7 +331,7 @@ def simulate(
                 body = robot_geoms.get(g1) or robot_geoms.get(g2)
                 if obs is None or body is None:
                     continue
-                if body == "block" and t_sep is not None:
+                if body == "block" and t_drop is not None:
                     continue  # a dropped block landing is the drop, not a collision
                 collision = (t, body, obs)
                 break
@@ -332,6 +356,8 @@ def simulate(
         motion_start_s=settle,
         motion_end_s=settle + setpoints.duration_s,
         t_separation_s=t_sep,
+        t_drop_s=t_drop,
+        cups_holding=holding[:n].copy(),
         collision=collision,
         saturated_steps=saturated,
         max_torque_ratio=max_ratio,
@@ -340,6 +366,5 @@ def simulate(
             "warnings": {k: v for k, v in warnings.items() if v},
             "p_cup_static_pa": p_cup0,
             "p_manifold_static_pa": p_man0,
-            "lips": lips[:n].copy(),
         },
     )

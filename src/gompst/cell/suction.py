@@ -12,12 +12,15 @@ Per cup ``i`` (arrays have a leading axis of 4):
 * **Lip (shear) and friction.** Elasto-plastic bristle: ``f_t = −k_s e − c_s ė`` with elastic
   deflection ``e = δ_t − s_i`` (``s_i`` the accumulated slip, m); ``|f_t| ≤ μ N_i``; beyond it
   the lip slides and ``s_i`` moves so that ``|k_s e| = μ N_i``.
-* **Seal.** Leak area ``A_i = A_0 + P_i + k_slip·max(0, |s_i| − s_lim)`` (capped; fully open
-  when the lip leaves the face). Below the seal limit ``u_seal`` (axial stretch past the limit)
-  the interface leak grows exponentially as the lip unloads — rubber-seal leakage falls
-  exponentially with contact pressure (Persson & Yang 2008) — so the peel area ``P_i`` tends to
-  ``A_0 (exp((u_seal − u_i)/ℓ) − 1)`` with the lip's viscoelastic time constant (the lip needs
-  time to lift and to reseal). Shear deflection ``e`` tilts the lip and lifts its trailing
+* **Seal.** Leak area ``A_i = A_0 + P_i`` (capped; fully open when the lip leaves the face).
+  Below the seal limit ``u_seal`` (axial stretch past the limit) the interface leak grows
+  exponentially as the lip unloads — rubber-seal leakage falls exponentially with contact
+  pressure (Persson & Yang 2008) — and gross sliding past the slip limit opens channels
+  ``k_slip·max(0, |s_i| − s_lim)``; the interface leak ``P_i`` tends to
+  ``A_0 (exp((u_seal − u_i)/ℓ) − 1) + k_slip·max(0, |s_i| − s_lim)`` with the lip's
+  viscoelastic time constant ``τ_peel`` (the lip needs time to lift, to open the channels and
+  to reseal: the progressive leak seen as > 0.1 s of cup deformation before a failure).
+  Shear deflection ``e`` tilts the lip and lifts its trailing
   edge by ``κ |e|``, which counts as lost compression for the leak (not for friction); the
   contact line breaks after gross sliding past the slip limit.
 * **Pneumatics.** Isothermal volumes (cups ``V_c``, manifold ``V_m``); flows in m³/s at standard
@@ -212,10 +215,11 @@ class SuctionModel:
         # seal: lost compression (plus the shear tilt of the lip, |e| ≈ |f_t| / k_s)
         lost = ph.seal_compression_m - comp + self._tilt * mag
         target = ph.base_leak_m2 * np.expm1(np.clip(lost * self._inv_peel, 0.0, 12.0))
+        if state.slip_mag is not None:  # channels opened by the slid lip
+            target += ph.slip_leak_m2_per_m * np.maximum(state.slip_mag - ph.slip_limit_m, 0.0)
+        # the lip's viscoelastic response: the interface leak follows its target with τ_peel
         state.peel_area += (target - state.peel_area) * self._peel_alpha(dt)
         area = ph.base_leak_m2 + state.peel_area
-        if state.slip_mag is not None:
-            area += ph.slip_leak_m2_per_m * np.maximum(state.slip_mag - ph.slip_limit_m, 0.0)
         area[~touching] = ph.max_leak_m2  # lip off the face: the cup is open
         state.leak_area = np.minimum(area, ph.max_leak_m2)
         state.compression = comp

@@ -13,6 +13,7 @@ is evaluated in float64 so the linearisation agrees with finite differences.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 from pathlib import Path
 
@@ -45,6 +46,23 @@ def network_inputs(s: np.ndarray, mass_kg: float, h: int) -> np.ndarray:
     return np.concatenate([windows, np.full((s.shape[0], 1), float(mass_kg))], axis=1)
 
 
+@contextlib.contextmanager
+def _single_thread():
+    """Run torch ops on one intra-op thread, restoring the previous count afterwards.
+
+    The batches here are small (N ≈ 60 windows): on a loaded 2-core machine torch's thread pool
+    made one forward pass of a 128-wide network take ~26 ms instead of ~0.4 ms single-threaded."""
+    n = torch.get_num_threads()
+    if n == 1:
+        yield
+        return
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(n)
+
+
 class LearnedSuctionConstraint:
     """``g_θ(window; m) ≤ d_safe`` at every waypoint, with its window Jacobian.
 
@@ -53,6 +71,12 @@ class LearnedSuctionConstraint:
     ``d_safe`` in [0, 1). ``t_step_s``: the trajectory's waypoint spacing; if given it must equal
     the model's (``ModelFileError`` otherwise), since the window spans ``h × t_step``.
     ``jacobian_fn`` replaces :func:`gompst.robot.specific_force.specific_force_jacobian`.
+
+    ``scale``: ``"probability"`` gives rows ``g_θ ≤ d_safe``; ``"logit"`` gives the equivalent rows
+    ``logit g_θ ≤ logit d_safe`` (the same feasible set, since the sigmoid is monotone). The planner
+    linearises in logit space: a confident network's sigmoid saturates, so far inside the failure
+    region ``∂g/∂s`` vanishes and the SQP gets no direction back to safety; the logit's gradient
+    does not vanish.
     """
 
     name = "learned_suction"
@@ -66,6 +90,7 @@ class LearnedSuctionConstraint:
         *,
         t_step_s: float | None = None,
         jacobian_fn: SpecificForceJacobianFn | None = None,
+        scale: str = "probability",
     ) -> None:
         if isinstance(model, str | Path):
             model = load_model(model, expected_t_step_s=t_step_s)
@@ -85,6 +110,11 @@ class LearnedSuctionConstraint:
             raise ValueError(f"mass_kg must be > 0, got {mass_kg}")
         if not (0.0 <= d_safe < 1.0):
             raise ValueError(f"d_safe must be in [0, 1), got {d_safe}")
+        if scale not in ("probability", "logit"):
+            raise ValueError(f"scale must be 'probability' or 'logit', got {scale!r}")
+        if scale == "logit" and d_safe <= 0.0:
+            raise ValueError("d_safe must be > 0 with scale='logit' (logit 0 is -inf)")
+        self.scale = scale
         self.robot = robot
         self.h = module.h
         self.mass_kg = float(mass_kg)
@@ -94,18 +124,35 @@ class LearnedSuctionConstraint:
             p.requires_grad_(False)
         self._jacobian_fn = jacobian_fn
 
+    @property
+    def upper_bound(self) -> float:
+        """The row bound in the constraint's scale: d_safe, or logit(d_safe)."""
+        if self.scale == "logit":
+            return float(np.log(self.d_safe) - np.log1p(-self.d_safe))
+        return self.d_safe
+
+    def _forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self._net.logits(x) if self.scale == "logit" else self._net(x)
+
+    def row_values(self, s: np.ndarray) -> np.ndarray:
+        """(N,) row values (probability or logit, per ``scale``) of the (N, 3) specific forces."""
+        x = network_inputs(np.asarray(s, dtype=float), self.mass_kg, self.h)
+        with torch.no_grad(), _single_thread():
+            return self._forward(torch.from_numpy(x)).numpy()
+
     def probabilities(self, s: np.ndarray) -> np.ndarray:
         """(N,) g_θ of every waypoint window of the (N, 3) specific forces ``s`` (m/s²)."""
-        x = torch.from_numpy(network_inputs(np.asarray(s, dtype=float), self.mass_kg, self.h))
-        with torch.no_grad():
-            return self._net(x).numpy()
+        x = network_inputs(np.asarray(s, dtype=float), self.mass_kg, self.h)
+        with torch.no_grad(), _single_thread():
+            return self._net(torch.from_numpy(x)).numpy()
 
     def value_and_input_gradient(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """g_θ (N,) and ∂g_θ/∂s per window slot (N, h, 3), one batched reverse pass."""
+        """Row values (N,) (g_θ or its logit, per ``scale``) and their gradient per window slot
+        (N, h, 3), one batched reverse pass."""
         x = torch.from_numpy(network_inputs(np.asarray(s, dtype=float), self.mass_kg, self.h))
         x.requires_grad_(True)
-        with torch.enable_grad():
-            g = self._net(x)
+        with torch.enable_grad(), _single_thread():
+            g = self._forward(x)
             (grad,) = torch.autograd.grad(g.sum(), x)
         n = s.shape[0]
         return g.detach().numpy(), grad[:, : 3 * self.h].numpy().reshape(n, self.h, 3)
@@ -114,7 +161,7 @@ class LearnedSuctionConstraint:
         return tuple(f"suction g_theta waypoint {t}" for t in range(n))
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
-        """Rows (N,) g_θ ≤ d_safe; index (N, h); jacobian (N, h, 18)."""
+        """Rows (N,) g_θ ≤ d_safe (or their logits); index (N, h); jacobian (N, h, 18)."""
         sf = trajectory_specific_force(self.robot, q, qd, qdd, self._jacobian_fn)
         n = sf.s.shape[0]
         g, dg_ds = self.value_and_input_gradient(sf.s)
@@ -122,7 +169,7 @@ class LearnedSuctionConstraint:
         jac = np.einsum("nhk,nhkd->nhd", dg_ds, sf.ds_dx[idx])
         return ConstraintValue(
             value=g,
-            upper=np.full(n, self.d_safe),
+            upper=np.full(n, self.upper_bound),
             index=idx,
             jacobian=jac,
             labels=self._labels(n),
@@ -137,8 +184,8 @@ class LearnedSuctionConstraint:
             s = default_value_fn()(self.robot, q, qd, qdd)
         n = s.shape[0]
         return ConstraintValue(
-            value=self.probabilities(s),
-            upper=np.full(n, self.d_safe),
+            value=self.row_values(s),
+            upper=np.full(n, self.upper_bound),
             index=window_index(n, self.h),
             jacobian=np.zeros((n, self.h, STATE_DIM)),
             labels=self._labels(n),

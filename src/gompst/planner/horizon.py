@@ -7,9 +7,10 @@ Search strategy (counted in QP solves, reported by the planner):
    The discrete J-GOMP problem (piecewise-constant acceleration, jerk bounded between steps) has
    its optimum within about one step of ``T_r`` (measured: ``0 ≤ H·t_step − T_r < t_step``):
    ``H_0 = ⌈T_r / t_step⌉``.
-2. **Bracket.** Solve the SQP at ``H_0``. If feasible, step *down* by one until a horizon fails
-   (for J-GOMP this takes one or two tries, and a too-short horizon is rejected by the first QP,
-   see ``sqp``). If infeasible, grow until feasible: by one step while the first (projection)
+2. **Bracket.** Solve the SQP at ``H_0``. If feasible, gallop *down* by 1, 2, 4, … steps until a
+   horizon fails (for J-GOMP this takes one or two tries, and a too-short horizon is rejected by
+   the first QP, see ``sqp``; with a suction constraint ``H_0`` is the planner's time-scaled
+   estimate, an upper bound that may lie many steps above the answer). If infeasible, grow until feasible: by one step while the first (projection)
    QP proves the linear constraints alone infeasible (one QP solve each), else geometrically
    (``H ← ⌈H · growth⌉``); the last failure and the first success bracket the answer.
 3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
@@ -105,6 +106,8 @@ def search_horizon(
     h_max: int,
     growth: float = 1.2,
     h_floor: int = 0,
+    gallop: bool = True,
+    cold_retries: int = 0,
 ) -> HorizonSearchResult:
     """Bracket-and-bisect for the smallest feasible horizon.
 
@@ -112,7 +115,9 @@ def search_horizon(
     (the SQP result); ``warm_x``/``warm_H`` is the smallest feasible trajectory so far to
     interpolate from (None: a cold start).
     ``h_initial ≥ 1``; horizons above ``h_max`` or at most ``h_floor`` (known infeasible, e.g.
-    shorter than a proven lower bound) are never tried.
+    shorter than a proven lower bound) are never tried. ``gallop=False`` steps down by one
+    from a feasible ``h_initial`` instead of 1, 2, 4, …. ``cold_retries``: how many warm
+    failures just below the answer are retried from a cold start (step 5 of the module doc).
     """
     tried: dict[int, str] = {}
     results: dict[int, object] = {}
@@ -120,11 +125,11 @@ def search_horizon(
     cold_failures: set[int] = set()
     retried: set[int] = set()
 
-    def attempt(h: int) -> bool:
+    def attempt(h: int, force_cold: bool = False) -> bool:
         nonlocal best_h
-        cold = best_h is None
+        cold = best_h is None or force_cold
         # warm start only from a feasible trajectory; a failed iterate makes a poor start
-        src = (results[best_h].x, best_h) if best_h is not None else (None, None)
+        src = (results[best_h].x, best_h) if not cold else (None, None)
         res = solve_at(h, src[0], src[1])
         results[h] = res
         tried[h] = res.status
@@ -139,11 +144,11 @@ def search_horizon(
     h = max(h_floor + 1, 1, min(h_initial, h_max))
     lo_bad: int | None = None
     if attempt(h):
-        hi_good = h
+        hi_good, step = h, 1
         while hi_good > h_floor + 1:
-            cand = hi_good - 1
+            cand = max(h_floor + 1, hi_good - step)
             if attempt(cand):
-                hi_good = cand
+                hi_good, step = cand, 2 * step if gallop else 1
             else:
                 lo_bad = cand
                 break
@@ -175,6 +180,23 @@ def search_horizon(
         if lo_bad >= 1 and lo_bad in cold_failures and lo_bad not in retried:
             retried.add(lo_bad)
             if attempt(lo_bad):
+                hi_good = lo_bad
+                below = [k for k, st in tried.items() if k < lo_bad and st != "feasible"]
+                lo_bad = max(below, default=h_floor)
+                continue
+        # Conversely, a failure warm-started from the solution just above it may be that
+        # solution's local minimum (the interpolated trajectory keeps its homotopy class):
+        # retry it cold (``solve_at(H, None, None)``) a bounded number of times.
+        if (
+            cold_retries > 0
+            and lo_bad >= 1
+            and lo_bad == hi_good - 1
+            and lo_bad not in retried
+            and tried.get(lo_bad) == "infeasible"
+        ):
+            retried.add(lo_bad)
+            cold_retries -= 1
+            if attempt(lo_bad, force_cold=True):
                 hi_good = lo_bad
                 below = [k for k, st in tried.items() if k < lo_bad and st != "feasible"]
                 lo_bad = max(below, default=h_floor)

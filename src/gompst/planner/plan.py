@@ -117,6 +117,9 @@ class PlannerSettings:
     horizon_growth: float = 1.2
     capacity_block: int = 8
     suction_capacity_factor: float = 1.15
+    scaled_estimate: bool = True
+    horizon_gallop: bool = True
+    cold_retries: int = 1
     solver: str = "CLARABEL"
     sqp: SQPSettings = field(default_factory=SQPSettings)
 
@@ -138,13 +141,16 @@ class PlannerSettings:
             ("horizon_growth", float),
             ("capacity_block", int),
             ("suction_capacity_factor", float),
+            ("scaled_estimate", bool),
+            ("horizon_gallop", bool),
+            ("cold_retries", int),
             ("solver", str),
         ):
             if key in planner:
                 v = planner[key]
                 if kind is float and isinstance(v, int) and not isinstance(v, bool):
                     v = float(v)
-                if not isinstance(v, kind) or isinstance(v, bool):
+                if not isinstance(v, kind) or (isinstance(v, bool) and kind is not bool):
                     raise ConfigError(f"config key 'planner.{key}' must be {kind.__name__}")
                 values[key] = v
         sqp_cfg = planner.get("sqp", {}) or {}
@@ -403,10 +409,103 @@ def plan(
             new_qps.append(qp)  # compiled during this plan: its compile time is ours
         return qp
 
+    def add_stats(res: SQPResult) -> None:
+        stats["iterations"] += res.iterations
+        stats["qp_solves"] += res.qp_solves
+        stats["linearise_s"] += res.timings.get("linearise_s", 0.0)
+        stats["qp_s"] += res.timings.get("qp_s", 0.0)
+
+    def jgomp_reference(horizon: int) -> np.ndarray | None:
+        """(n, 18) the J-GOMP trajectory (limits + collision, no suction rows) at ``horizon``,
+        or None if the linear QP or the collision SQP fails there."""
+        n = _capacity(max(horizon, int(guess_factor * h0)), settings.capacity_block)
+        lin = get_qp(QPStructure(n, (), settings.solver))
+        lin.set_problem(limits, start_q, goal_q, horizon)
+        lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
+        sol = lin.solve()
+        stats["qp_solves"] += 1
+        stats["qp_s"] += sol.solve_time_s
+        if not sol.ok:
+            return None
+        linear_ok["min"] = min(linear_ok["min"], horizon)
+        if collision is None:
+            return sol.x
+        probe = _line_guess(start_q, goal_q, horizon, n, dt)
+        cv = collision.values(probe[:, 0:6], probe[:, 6:12], probe[:, 12:18])
+        cgroup = GroupStructure(collision.name, np.asarray(cv.index), cols[0])
+        cqp = get_qp(QPStructure(n, (cgroup,), settings.solver))
+        cqp.set_problem(limits, start_q, goal_q, horizon)
+        pre = run_sqp(cqp, [collision], sol.x, trust_scale, settings.sqp)
+        add_stats(pre)
+        return pre.x if pre.feasible else None
+
+    def scaled_estimate(ref: np.ndarray, h_ref: int) -> int | None:
+        """Smallest ``H ≥ h_ref`` at which the uniformly time-scaled ``ref`` (same path; speeds
+        × k, accelerations × k², k = h_ref / H) satisfies every suction row — network
+        evaluations only, no QP. Gallop then bisect (the rows are assumed monotone in the
+        slow-down); None if even ``h_max`` fails."""
+
+        def ok(h: int) -> bool:
+            xs = interpolate_warm_start(ref, h_ref, h, h + 1)
+            q, qd, qdd = (np.ascontiguousarray(xs[:, k : k + 6]) for k in (0, 6, 12))
+            for c in suction_checks:
+                cv = c.values(q, qd, qdd)
+                if np.any(cv.value - cv.upper > 0.0):
+                    return False
+            return True
+
+        if ok(h_ref):
+            return h_ref
+        lo, step = h_ref, 1
+        while True:
+            hi = min(h_max, lo + step)
+            if ok(hi):
+                break
+            if hi >= h_max:
+                return None
+            lo, step = hi, 2 * step
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if ok(mid):
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
+    def suction_ok(x: np.ndarray, horizon: int) -> bool:
+        q, qd, qdd = (np.ascontiguousarray(x[: horizon + 1, k : k + 6]) for k in (0, 6, 12))
+        for c in suction_checks:
+            cv = c.values(q, qd, qdd)
+            if np.any(cv.value - cv.upper > 0.0):
+                return False
+        return True
+
+    def min_acceleration_estimate(lo: int, hi: int) -> int:
+        """Smallest ``H`` in ``(lo, hi]`` whose minimum-acceleration motion (the linear QP alone,
+        no obstacles) satisfies the suction rows, by bisection (``hi`` if none below it)."""
+        n = _capacity(max(hi, int(guess_factor * h0)), settings.capacity_block)
+        lin = get_qp(QPStructure(n, (), settings.solver))
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lin.set_problem(limits, start_q, goal_q, mid)
+            lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
+            sol = lin.solve()
+            stats["qp_solves"] += 1
+            stats["qp_s"] += sol.solve_time_s
+            if sol.ok and suction_ok(sol.x, mid):
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
     def solve_at(horizon: int, warm_x: np.ndarray | None, warm_h: int | None) -> SQPResult:
         qp = qp_for(horizon)
         n = qp.n
         x0 = None
+        seed = state.get("seed")
+        if warm_x is None and seed is not None and horizon >= seed[2]:
+            # no feasible horizon yet: start from the time-scaled J-GOMP reference instead of cold
+            warm_x, warm_h = seed[0], seed[1]
         if constraints and (warm_x is None or horizon < linear_ok["min"]):
             # The linear part alone (J-GOMP in free space) in the cheaper group-free QP: proves a
             # too-short horizon infeasible in one small solve, and gives a cold start a
@@ -466,6 +565,8 @@ def plan(
         stats["linearise_s"] += res.timings.get("linearise_s", 0.0)
         stats["qp_s"] += res.timings.get("qp_s", 0.0)
         log.info("H=%d: %s (%d QPs) %s", horizon, res.status, res.qp_solves, res.reason)
+        if res.feasible:
+            state["seed"] = None  # the reference only stands in for a missing feasible solution
         return res
 
     # Floor: the discrete J-GOMP motion (which has no obstacles or suction rows to slow it) was
@@ -473,7 +574,29 @@ def plan(
     # steps below are not tried (the accelerations may jump by j_max·dt at a step, so this is a
     # measured, not a proven, bound — hence the slack).
     h_floor = max(0, h0 - 3)
-    search = search_horizon(solve_at, h0, h_max, settings.horizon_growth, h_floor=h_floor)
+    h_start = h0
+    if suction_checks and settings.scaled_estimate:
+        # Constrained presets: start the search where the J-GOMP motion, uniformly slowed down,
+        # first satisfies the suction rows (an upper estimate of the answer, usually feasible at
+        # once), warm-started from that slowed-down motion; see docs/planner.md.
+        for h_ref in range(h0, min(h0 + 3, h_max) + 1):
+            ref = jgomp_reference(h_ref)
+            if ref is not None:
+                h_est = scaled_estimate(ref, h_ref)
+                if h_est is not None:
+                    h_start = min_acceleration_estimate(h_ref, h_est)
+                    state["seed"] = (ref, h_ref, h_est)
+                break
+    log.info("horizon search from H=%d (Ruckig estimate %d)", h_start, h0)
+    search = search_horizon(
+        solve_at,
+        h_start,
+        h_max,
+        settings.horizon_growth,
+        h_floor=h_floor,
+        gallop=settings.horizon_gallop,
+        cold_retries=settings.cold_retries if suction_checks else 0,
+    )
     stats["compile_s"] = sum(qp.stats.compile_time_s for qp in new_qps)
     timings = {k: float(v) for k, v in stats.items() if k.endswith("_s")}
     timings["ruckig_time_s"] = t_ruckig

@@ -61,7 +61,12 @@ def suction_constraint(
         if d_safe is None or not 0.0 <= d_safe < 1.0:
             raise PresetError(f"planner 'gompst': d_safe must be in [0, 1), got {d_safe}")
         try:
-            return LearnedSuctionConstraint(robot, path, mass_kg, d_safe, t_step_s=t_step_s)
+            # Linearised in logit space (same feasible set; no vanishing gradient where the
+            # sigmoid saturates). d_safe = 0 has no finite logit and stays a probability bound.
+            scale = "logit" if d_safe > 0.0 else "probability"
+            return LearnedSuctionConstraint(
+                robot, path, mass_kg, d_safe, t_step_s=t_step_s, scale=scale
+            )
         except ModelFileError as exc:
             raise PresetError(str(exc)) from exc
     from gompst.constraints import analytic
