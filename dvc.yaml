@@ -32,6 +32,30 @@ stages:
     metrics:
       - ${paths.results}/cell/calibration.json:
           cache: false
+  # Does the pressure rule of `label` find the cell's true separation (issue 4's 12 ms check)?
+  cell_label_check:
+    cmd: python stages/cell_label_check.py
+    deps:
+      - stages/cell_label_check.py
+      - src/gompst/cell
+      - src/gompst/robot/model.py
+      - src/gompst/robot/ik.py
+      - src/gompst/robot/specific_force.py
+      - src/gompst/data/rawlog.py
+      - src/gompst/data/ingest.py
+      - src/gompst/data/label.py
+    params:
+      - cell
+      - robot
+      - gripper
+      - ingest
+      - label
+      - object.footprint_m
+      - object.density_kg_m3
+      - paths.results
+    metrics:
+      - ${paths.results}/cell/label_agreement.json:
+          cache: false
   # --- self-supervised data: collect -> ingest -> label (docs/raw-log-format.md) ---------------
   collect:
     cmd: python stages/collect.py

@@ -35,9 +35,9 @@ def test_typed_getters_name_the_key(tmp_path: Path):
     path = tmp_path / "p.yaml"
     path.write_text(OmegaConf.to_yaml(OmegaConf.create({"a": {"n": "x", "f": 2}})))
     cfg = load_params(path)
-    with pytest.raises(ConfigError, match="'a.n' must be int"):
+    with pytest.raises(ConfigError, match=r"'a\.n' must be int"):
         get_int(cfg, "a.n")
-    with pytest.raises(ConfigError, match="'a.missing' is missing"):
+    with pytest.raises(ConfigError, match=r"'a\.missing' is missing"):
         get_int(cfg, "a.missing")
     assert get_float(cfg, "a.f") == 2.0
     with pytest.raises(ConfigError, match="<= 1"):

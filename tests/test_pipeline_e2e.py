@@ -3,9 +3,8 @@
 ``test_tiny_pipeline_runs_end_to_end`` copies the repository's tracked pipeline files (``conf/``,
 ``stages/``, ``src/``, ``dvc.yaml``) into a temporary directory, composes ``params.yaml`` with
 ``experiment=tiny``, runs ``git init`` + ``dvc init`` + ``dvc repro report`` there and checks
-that every stage ran and that the outputs are sane. It runs in the default suite (it is the CI
-end-to-end check) and skips, naming them, only while stages it needs are not yet in
-``dvc.yaml``.
+that every stage ran and that the outputs are sane. It runs in the default suite: it is the CI
+end-to-end check.
 """
 
 from __future__ import annotations
@@ -19,7 +18,6 @@ import sys
 from pathlib import Path
 
 import pandas as pd
-import pytest
 import yaml
 from omegaconf import OmegaConf
 
@@ -72,8 +70,7 @@ def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float) -> str:
 
 def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     missing = [s for s in REQUIRED_STAGES if s not in _stages_in(REPO_ROOT / "dvc.yaml")]
-    if missing:
-        pytest.skip(f"stages not yet in dvc.yaml: {', '.join(missing)}")
+    assert not missing, f"stages missing from dvc.yaml: {', '.join(missing)}"
     work = tmp_path / "repo"
     work.mkdir()
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
@@ -176,8 +173,7 @@ def _md5(path: Path) -> str:
 
 def test_committed_results_match_dvc_lock():
     lock_path = REPO_ROOT / "dvc.lock"
-    if not lock_path.is_file():
-        pytest.skip("dvc.lock does not exist yet (no full `dvc repro` has been committed)")
+    assert lock_path.is_file(), "dvc.lock is not committed (run `dvc repro` and commit it)"
     lock = yaml.safe_load(lock_path.read_text()).get("stages", {})
     checked = 0
     mismatched = []

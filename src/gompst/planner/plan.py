@@ -119,7 +119,8 @@ class PlannerSettings:
     suction_capacity_factor: float = 1.15
     scaled_estimate: bool = True
     horizon_gallop: bool = True
-    cold_retries: int = 1
+    cold_retries: int = 0
+    min_acceleration_estimate: bool = False
     solver: str = "CLARABEL"
     sqp: SQPSettings = field(default_factory=SQPSettings)
 
@@ -144,6 +145,7 @@ class PlannerSettings:
             ("scaled_estimate", bool),
             ("horizon_gallop", bool),
             ("cold_retries", int),
+            ("min_acceleration_estimate", bool),
             ("solver", str),
         ):
             if key in planner:
@@ -584,7 +586,9 @@ def plan(
             if ref is not None:
                 h_est = scaled_estimate(ref, h_ref)
                 if h_est is not None:
-                    h_start = min_acceleration_estimate(h_ref, h_est)
+                    h_start = h_est
+                    if settings.min_acceleration_estimate:
+                        h_start = min_acceleration_estimate(h_ref, h_est)
                     state["seed"] = (ref, h_ref, h_est)
                 break
     log.info("horizon search from H=%d (Ruckig estimate %d)", h_start, h0)
