@@ -207,6 +207,7 @@ label:
   epsilon: 0.05
   augment_failure: 30
   augment_success: 4
+  symmetry: d4
   detector:
     p_atm_kpa: 101.325
     baseline_s: 0.1

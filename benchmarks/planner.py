@@ -7,17 +7,19 @@ preset, median and 90th-percentile compute time per plan (warm), the cold time, 
 plan, time per QP solve, and where the time goes (QP solve, linearisation = constraint values and
 Jacobians incl. the network, compilation, other). Last stdout line: the JSON summary.
 
-Model files: GOMP-ST uses ``--model`` if given (a trained ``data/models/h6/model.pt``), else a
-synthetic shear network with the trained model's shape of input (h = 6; fails above 5 m/s² mean
-lateral specific force; the planner's cost does not depend on the weights). GOMP-FIT uses
+Model files: GOMP-ST uses ``--model`` if given, else the trained ``data/models/h6/model.pt`` when
+it exists, else a synthetic shear network with the trained model's shape of input (h = 6; fails
+above 5 m/s² mean lateral specific force). The summary's ``gompst_model`` says which. GOMP-FIT uses
 ``data/models/analytic/analytic.json`` if present, else the datasheet model.
 
     .venv/bin/python benchmarks/planner.py [--repeats 3] [--mass 1.5] [--d-safe 0.5]
+        [--presets gompst] [--scaled-estimate]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import statistics
@@ -30,7 +32,7 @@ import numpy as np
 
 from gompst.config import REPO_ROOT, load_params
 from gompst.experiments.problems import load_problem
-from gompst.planner.plan import PlanRequest, plan
+from gompst.planner.plan import PlannerSettings, PlanRequest, plan
 from gompst.planner.presets import PRESETS
 from gompst.planner.qp import QPCache
 from gompst.robot.model import load_robot
@@ -75,13 +77,28 @@ def main() -> None:
     ap.add_argument("--d-safe", type=float, default=0.5)
     ap.add_argument("--model", type=Path, default=None, help="GOMP-ST model file")
     ap.add_argument("--presets", nargs="*", default=list(PRESETS))
+    ap.add_argument(
+        "--scaled-estimate",
+        action="store_true",
+        help="start constrained searches at the time-scaled J-GOMP estimate (docs/planner.md)",
+    )
     args = ap.parse_args()
 
     params = load_params(REPO_ROOT / "params.yaml")
+    settings = PlannerSettings.from_config(params)
+    if args.scaled_estimate:
+        settings = dataclasses.replace(settings, scaled_estimate=True)
     robot = load_robot(params.robot, params.gripper)
     problems = {n: load_problem(REPO_ROOT / "conf/problem/files" / f"{n}.yaml") for n in PROBLEMS}
     tmp = Path(tempfile.mkdtemp(prefix="gompst-bench-"))
-    gompst_model = args.model or synthetic_shear_model(tmp / "h6" / "model.pt")
+    trained = REPO_ROOT / "data/models/h6/model.pt"
+    if args.model is not None:
+        gompst_model, model_label = args.model, str(args.model)
+    elif trained.is_file():
+        gompst_model, model_label = trained, str(trained.relative_to(REPO_ROOT))
+    else:
+        gompst_model = synthetic_shear_model(tmp / "h6" / "model.pt")
+        model_label = "synthetic shear network (h=6)"
     analytic = REPO_ROOT / "data/models/analytic/analytic.json"
     analytic = analytic if analytic.is_file() else None
     models = {"gompst": gompst_model, "gompfit-unimodal": analytic, "gompfit-multimodal": analytic}
@@ -92,7 +109,8 @@ def main() -> None:
         "repeats": args.repeats,
         "mass_kg": args.mass,
         "d_safe": args.d_safe,
-        "gompst_model": str(args.model) if args.model else "synthetic shear network (h=6)",
+        "scaled_estimate": settings.scaled_estimate,
+        "gompst_model": model_label,
         "analytic_model": str(analytic) if analytic else "datasheet",
         "presets": {},
     }
@@ -109,7 +127,7 @@ def main() -> None:
                     d_safe=args.d_safe if preset == "gompst" else None,
                 )
                 t0 = time.perf_counter()
-                res = plan(req, robot, params, cache=cache)
+                res = plan(req, robot, params, cache=cache, settings=settings)
                 wall = time.perf_counter() - t0
                 row = {
                     "problem": name,

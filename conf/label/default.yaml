@@ -6,6 +6,7 @@ seed: ${seed}                  # split and augmentation Generator
 epsilon: 0.05                  # augmentation: each copy scaled by 1 +- eps, eps ~ U(0, epsilon)
 augment_failure: 30            # failure windows appear 30x in the training split (paper)
 augment_success: 4             # non-failure windows appear 4x (paper)
+symmetry: d4                   # copies also rotated/mirrored by the square 4-cup gripper's symmetries
 # Suction-loss rule on the raw pressure samples (see the label.py docstring).
 detector:
   p_atm_kpa: 101.325           # ambient pressure (a lab sets its own)

@@ -8,6 +8,7 @@ import pytest
 from datasynth import P_ATM_KPA, make_log
 
 from gompst.config import load_params
+from gompst.data import augment as augment_module
 from gompst.data.augment import AugmentConfig, augment
 from gompst.data.ingest import IngestConfig, ingest_directories
 from gompst.data.label import (
@@ -160,6 +161,41 @@ def test_augmentation_counts_and_scales():
         assert np.unique(np.round(ratio[:, 0], 12)).size == len(copies)  # all different
     again = augment(df, h, cfg, np.random.default_rng(1))
     pd.testing.assert_frame_equal(out, again)
+
+
+def test_symmetry_augmentation_rotates_or_mirrors_the_lateral_force():
+    h = 6
+    rng = np.random.default_rng(7)
+    cols = window_columns(h)
+    df = pd.DataFrame(rng.normal(size=(40, 3 * h)), columns=cols)
+    df["label"] = (np.arange(40) % 4 == 0).astype(np.int8)
+    cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4, symmetry="d4")
+    out = augment(df, h, cfg, np.random.default_rng(2))
+    assert len(out) == 30 * 10 + 4 * 30
+    seen = set()
+    for label in (1, 0):
+        orig = df[df["label"] == label][cols].to_numpy().reshape(-1, h, 3)
+        copies = out[out["augmented"] & (out["label"] == label)][cols].to_numpy()
+        copies = copies.reshape(-1, len(orig), h, 3)
+        for copy in copies:
+            # s_z only scaled; |s_xy| scaled by the same factor; the map is a signed permutation
+            ratio = copy[:, :, 2] / orig[:, :, 2]
+            np.testing.assert_allclose(ratio, ratio[:, :1] * np.ones_like(ratio), rtol=1e-12)
+            norm_ratio = np.linalg.norm(copy[:, :, :2], axis=2) / np.linalg.norm(
+                orig[:, :, :2], axis=2
+            )
+            np.testing.assert_allclose(norm_ratio, ratio, rtol=1e-9)
+            for o, c, r in zip(orig, copy, ratio[:, 0], strict=True):
+                candidates = [
+                    g
+                    for g in augment_module.SYMMETRIES["d4"]
+                    if np.allclose(c[:, :2], r * o[:, :2] @ g.T, rtol=1e-9)
+                ]
+                assert candidates, "copy is not a D4 image of its original"
+                seen.add(tuple(candidates[0].ravel()))
+    assert len(seen) == 8, "all eight symmetries should occur"
+    with pytest.raises(ValueError, match=r"label\.symmetry"):
+        AugmentConfig(symmetry="c6")
 
 
 def test_label_dataset_end_to_end(tmp_path):

@@ -108,3 +108,32 @@ def test_lower_acceleration_bound_is_never_faster(robot, params, qp_cache, name)
     fast = _plan(robot, params, qp_cache, problem, "jgomp").motion_time_s
     slower = _plan(slow, params, qp_cache, problem, "jgomp").motion_time_s
     assert slower > fast
+
+
+def test_scaled_start_is_feasible_and_not_slower(robot, params, qp_cache, shear5_path):
+    """The (opt-in) time-scaled J-GOMP start of a constrained search gives a trajectory that
+    passes the independent check, no slower than the Ruckig-started search, and torch's thread
+    count is left as it was (the learned constraint runs single-threaded inside)."""
+    import torch
+
+    from gompst.planner.plan import PlannerSettings
+
+    threads = torch.get_num_threads()
+    problem = _problem("transport_0.8m")
+    req = PlanRequest(problem, "gompst", mass_kg=1.5, model_path=shear5_path, d_safe=0.05)
+    base = PlannerSettings.from_config(params)
+    new = plan(
+        req, robot, params, cache=qp_cache, settings=dataclasses.replace(base, scaled_estimate=True)
+    )
+    old = plan(
+        req,
+        robot,
+        params,
+        cache=qp_cache,
+        settings=dataclasses.replace(base, scaled_estimate=False, horizon_gallop=False),
+    )
+    assert new.feasible, new.reason
+    assert old.feasible, old.reason
+    assert new.report.feasible
+    assert new.horizon <= old.horizon
+    assert torch.get_num_threads() == threads

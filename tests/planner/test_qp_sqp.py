@@ -139,3 +139,40 @@ def test_cold_failure_just_below_the_answer_is_retried_warm():
     assert (27, False) in calls  # tried cold first, failed
     assert (27, True) in calls  # retried warm, succeeded
     assert res.tried[26] == "infeasible"
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_gallop_descent_finds_the_answer_with_fewer_solves(seed):
+    """From a feasible start far above the answer, galloping down (1, 2, 4, … steps) finds the
+    same smallest horizon as stepping down by one, in fewer solves."""
+    rng = np.random.default_rng(300 + seed)
+    linear = int(rng.integers(5, 40))
+    threshold = linear + int(rng.integers(0, 10))
+    h0 = threshold + int(rng.integers(12, 60))
+    unit, gallop = _Oracle(threshold, linear), _Oracle(threshold, linear)
+    res_unit = search_horizon(unit, h0, h_max=400, gallop=False)
+    res_gallop = search_horizon(gallop, h0, h_max=400, gallop=True)
+    assert res_unit.horizon == res_gallop.horizon == threshold
+    assert len(gallop.calls) < len(unit.calls)
+    assert len(gallop.calls) <= 2 * np.log2(h0 - threshold + 1) + 3
+
+
+def test_warm_failure_just_below_the_answer_is_retried_cold():
+    """With ``cold_retries``, a horizon that fails only warm-started (the path continued from the
+    longer horizon is a local minimum) is retried cold, and the search continues below it."""
+    calls = []
+
+    def solve_at(h, warm_x, warm_h):
+        calls.append((h, warm_x is not None))
+        ok = h >= 40 or (h >= 35 and warm_x is None)
+        status = "feasible" if ok else "infeasible"
+        return type("R", (), {"feasible": ok, "status": status, "x": np.zeros((1, 18))})()
+
+    res0 = search_horizon(solve_at, 40, h_max=200, h_floor=30)
+    assert res0.horizon == 40  # without retries: stuck at the warm failure at 39
+    calls.clear()
+    res = search_horizon(solve_at, 40, h_max=200, h_floor=30, cold_retries=1)
+    assert (39, True) in calls
+    assert (39, False) in calls
+    assert res.horizon < 40
+    assert all(res.tried[h] == "feasible" for h in range(res.horizon, 41) if h in res.tried)

@@ -8,6 +8,14 @@ only re-weight the data). Scaling the whole window (all ``h`` samples, all three
 included) keeps the label physically valid: a failure under a larger specific force still fails,
 a hold under a smaller one still holds. Copies carry ``augmented = True``; only the training
 split is augmented (the caller never passes test windows).
+
+With ``symmetry = "d4"`` each copy is also mapped by a random element of the gripper's symmetry
+group: four cups at the corners of a square holding a square block are unchanged by rotations
+of k·90° about the suction axis and by the mirror images, so a window whose lateral specific
+force ``(s_x, s_y)`` (tool frame) is rotated or mirrored that way has the same outcome. This is
+datasheet geometry (``gripper.cup_spacing_m`` square, ``object.footprint_m`` square), not the
+cell's hidden physics. Without it the vertical lifts only ever tilt the load along one tool
+axis, and a transport that tilts the block about the other axis is out of the data's reach.
 """
 
 from __future__ import annotations
@@ -27,10 +35,15 @@ class AugmentConfig:
     epsilon: float = 0.05
     augment_failure: int = 30
     augment_success: int = 4
+    symmetry: str = "none"
 
     def __post_init__(self) -> None:
         if not 0.0 < self.epsilon < 1.0:
             raise ValueError(f"label.epsilon must be in (0, 1), got {self.epsilon}")
+        if self.symmetry not in SYMMETRIES:
+            raise ValueError(
+                f"label.symmetry must be one of {sorted(SYMMETRIES)}, got {self.symmetry!r}"
+            )
         for key in ("augment_failure", "augment_success"):
             if int(getattr(self, key)) < 1:
                 raise ValueError(f"label.{key} must be ≥ 1, got {getattr(self, key)}")
@@ -41,7 +54,21 @@ class AugmentConfig:
             epsilon=float(cfg["epsilon"]),
             augment_failure=int(cfg["augment_failure"]),
             augment_success=int(cfg["augment_success"]),
+            symmetry=str(cfg.get("symmetry", "none")),
         )
+
+
+def _d4_matrices() -> np.ndarray:
+    """(8, 2, 2) the rotations by k·90° and their mirror images (the square's symmetries)."""
+    rotations = [
+        np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        for a in np.arange(4) * np.pi / 2
+    ]
+    mirror = np.diag([1.0, -1.0])
+    return np.round(np.array([*rotations, *(r @ mirror for r in rotations)]))
+
+
+SYMMETRIES = {"none": np.eye(2)[None], "d4": _d4_matrices()}
 
 
 def augment(
@@ -67,7 +94,15 @@ def augment(
         eps = rng.uniform(0.0, cfg.epsilon, size=(n_copies, len(rows)))
         copies = pd.concat([rows] * n_copies, ignore_index=True)
         scale = (1.0 + sign * eps).reshape(-1, 1)
-        copies[cols] = copies[cols].to_numpy() * scale
+        values = copies[cols].to_numpy() * scale
+        group = SYMMETRIES[cfg.symmetry]
+        if len(group) > 1:
+            # one group element per copy, applied to (s_x, s_y) of every sample of its window
+            element = group[rng.integers(0, len(group), size=len(copies))]
+            xyz = values.reshape(len(copies), h, 3)
+            xyz[:, :, :2] = np.einsum("nab,njb->nja", element, xyz[:, :, :2])
+            values = xyz.reshape(len(copies), 3 * h)
+        copies[cols] = values
         copies["augmented"] = True
         parts.append(copies)
     return pd.concat(parts, ignore_index=True)

@@ -10,9 +10,10 @@ Search strategy (counted in QP solves, reported by the planner):
 2. **Bracket.** Solve the SQP at ``H_0``. If feasible, gallop *down* by 1, 2, 4, … steps until a
    horizon fails (for J-GOMP this takes one or two tries, and a too-short horizon is rejected by
    the first QP, see ``sqp``; with a suction constraint ``H_0`` is the planner's time-scaled
-   estimate, an upper bound that may lie many steps above the answer). If infeasible, grow until feasible: by one step while the first (projection)
-   QP proves the linear constraints alone infeasible (one QP solve each), else geometrically
-   (``H ← ⌈H · growth⌉``); the last failure and the first success bracket the answer.
+   estimate, an upper bound that may lie many steps above the answer). If infeasible, grow
+   until feasible: by one step while the first (projection) QP proves the linear constraints
+   alone infeasible (one QP solve each), else geometrically (``H ← ⌈H · growth⌉``); the last
+   failure and the first success bracket the answer.
 3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
    trajectory of the smallest feasible horizon found so far (before the first success: cold).
 4. **Retry cold failures.** If the horizon just below the answer failed from a *cold* start

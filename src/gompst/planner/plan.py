@@ -117,7 +117,7 @@ class PlannerSettings:
     horizon_growth: float = 1.2
     capacity_block: int = 8
     suction_capacity_factor: float = 1.15
-    scaled_estimate: bool = True
+    scaled_estimate: bool = False
     horizon_gallop: bool = True
     cold_retries: int = 0
     min_acceleration_estimate: bool = False
