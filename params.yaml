@@ -221,8 +221,8 @@ model:
   architectures:
   - 64x64
   - 128x128
-  epochs: 30
-  patience: 5
+  epochs: 60
+  patience: 10
   batch_size: 4096
   learning_rate: 0.001
   weight_decay: 0.0

@@ -2,8 +2,9 @@
 # Training sweep (dvc.yaml `train`, a matrix): every h in label.h_values x every architecture.
 # An architecture is named by its hidden layer widths, "64x64" = two ELU layers of 64.
 architectures: ["64x64", "128x128"]
-epochs: 30                 # upper bound; early stopping on the validation lifts' loss
-patience: 5                # epochs without validation improvement before stopping
+epochs: 60                 # upper bound; early stopping on the validation lifts' loss
+patience: 10               # epochs without validation improvement before stopping (the lift-wise
+                           # validation loss is noisy: ~1 failure window per lift)
 batch_size: 4096
 learning_rate: 0.001       # Adam
 weight_decay: 0.0
