@@ -13,6 +13,7 @@ import json
 import logging
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 EXIT_OK = 0
@@ -33,6 +34,28 @@ class CommandResult:
 
 
 Handler = Callable[[argparse.Namespace], CommandResult]
+
+
+def load_params_or_bad_input(path: Path | None):
+    """The composed params (``params.yaml`` of the repository if ``path`` is None); a
+    configuration error becomes :class:`BadInput` (exit 2)."""
+    from gompst.config import REPO_ROOT, ConfigError, load_params
+
+    try:
+        return load_params(path if path is not None else REPO_ROOT / "params.yaml")
+    except ConfigError as exc:
+        raise BadInput(str(exc)) from None
+
+
+def load_problem_or_bad_input(path: Path | str):
+    """A validated problem file; any problem with the file becomes :class:`BadInput`."""
+    from gompst.experiments.problems import load_problem
+
+    try:
+        return load_problem(path)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise BadInput(f"problem file {path}: {exc}") from None
+
 
 # Subcommand modules, imported lazily so `gompst --help` stays fast.
 SUBCOMMAND_MODULES = ("gompst.planner.commands", "gompst.cell.commands")

@@ -17,7 +17,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gompst.cli import EXIT_OK, BadInput, CommandResult
+from gompst.cli import (
+    EXIT_OK,
+    BadInput,
+    CommandResult,
+    load_params_or_bad_input,
+    load_problem_or_bad_input,
+)
 
 __all__ = ["register", "run_execute", "run_lift_command"]
 
@@ -49,16 +55,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.set_defaults(handler=run_execute)
 
 
-def _params(path: Path | None):
-    from gompst.config import REPO_ROOT, ConfigError, load_params
-
-    path = path if path is not None else REPO_ROOT / "params.yaml"
-    try:
-        return load_params(path)
-    except ConfigError as exc:
-        raise BadInput(str(exc)) from None
-
-
 def _robot(params):
     from gompst.config import ConfigError
     from gompst.robot.model import load_robot
@@ -73,7 +69,7 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
     from gompst.cell.lift import CellInputError, LiftRequest, LiftRunner
     from gompst.config import ConfigError
 
-    params = _params(args.params)
+    params = load_params_or_bad_input(args.params)
     request = LiftRequest(
         mass_kg=args.mass,
         grasp_angle_deg=args.angle_deg,
@@ -107,13 +103,8 @@ def run_execute(args: argparse.Namespace) -> CommandResult:
     from gompst.config import ConfigError
     from gompst.planner.trajectory import Trajectory, TrajectoryFileError
 
-    params = _params(args.params)
-    try:
-        from gompst.experiments.problems import load_problem
-
-        problem = load_problem(args.problem)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise BadInput(f"problem file {args.problem}: {exc}") from None
+    params = load_params_or_bad_input(args.params)
+    problem = load_problem_or_bad_input(args.problem)
     try:
         traj = Trajectory.load(args.traj)
     except TrajectoryFileError as exc:

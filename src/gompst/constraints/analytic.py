@@ -15,6 +15,7 @@ in one JSON file written by the ``analytic`` stage.
 
 from __future__ import annotations
 
+import abc
 import json
 import math
 from dataclasses import dataclass
@@ -58,7 +59,7 @@ def multimodal_ratio(s: np.ndarray, coeffs: np.ndarray, theta_max_rad: float) ->
     return np.linalg.norm(s, axis=-1) / np.maximum(p, _EPS)
 
 
-class _NormConstraintBase:
+class _NormConstraintBase(abc.ABC):
     """Shared evaluation: rows ``f(s_t) ≤ upper`` with ``∂f/∂s`` chained to the waypoint state."""
 
     name = "suction_analytic"
@@ -67,9 +68,9 @@ class _NormConstraintBase:
         self.robot = robot
         self._jacobian_fn = jacobian_fn
 
+    @abc.abstractmethod
     def row_values(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(N,) values, (N,) upper bounds and (N, 3) ∂value/∂s for specific forces s (N, 3)."""
-        raise NotImplementedError
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
         """Rows (N,), index (N, 1) = t, jacobian (N, 1, 18)."""

@@ -13,7 +13,14 @@ import argparse
 import logging
 from pathlib import Path
 
-from gompst.cli import EXIT_INFEASIBLE, EXIT_OK, BadInput, CommandResult
+from gompst.cli import (
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    BadInput,
+    CommandResult,
+    load_params_or_bad_input,
+    load_problem_or_bad_input,
+)
 
 log = logging.getLogger(__name__)
 
@@ -39,28 +46,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=run_plan)
 
 
-def _load_params(path: Path | None):
-    from gompst.config import REPO_ROOT, ConfigError, load_params
-
-    path = path if path is not None else REPO_ROOT / "params.yaml"
-    try:
-        return load_params(path)
-    except ConfigError as exc:
-        raise BadInput(str(exc)) from None
-
-
 def run_plan(args: argparse.Namespace) -> CommandResult:
     from gompst.config import ConfigError, get_float
     from gompst.planner.plan import PlanInputError, PlanRequest, plan
     from gompst.robot.model import load_robot
 
-    params = _load_params(args.params)
-    try:
-        from gompst.experiments.problems import load_problem
-
-        problem = load_problem(args.problem)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise BadInput(f"problem file {args.problem}: {exc}") from None
+    params = load_params_or_bad_input(args.params)
+    problem = load_problem_or_bad_input(args.problem)
     mass = args.mass
     if mass is not None and not mass > 0:
         raise BadInput(f"--mass must be > 0 kg, got {mass}")

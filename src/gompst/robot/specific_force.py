@@ -79,6 +79,20 @@ def _as_batch(robot: RobotModel, q, qd, qdd) -> tuple[np.ndarray, np.ndarray, np
     return arrays[0][0], arrays[1][0], arrays[2][0], arrays[0][1]
 
 
+def _tool_terms(robot: RobotModel, data: pin.Data | None):
+    """(model, data, tool frame id, its parent joint, R_joint→frame, gravity (3,)) for a run."""
+    model = robot.model
+    frame = model.frames[robot.tool_frame_id]
+    return (
+        model,
+        data if data is not None else robot.new_data(),
+        robot.tool_frame_id,
+        frame.parentJoint,
+        frame.placement.rotation,
+        model.gravity.linear.copy(),
+    )
+
+
 def _skew_batch(w: np.ndarray) -> np.ndarray:
     """(N, 3) vectors → (N, 3, 3) cross-product matrices."""
     out = np.zeros((w.shape[0], 3, 3))
@@ -99,13 +113,7 @@ def specific_force(
     ``q`` rad, ``qd`` rad/s, ``qdd`` rad/s², each (N, 6) or (6,).
     """
     qb, vb, ab, single = _as_batch(robot, q, qd, qdd)
-    model = robot.model
-    data = data if data is not None else robot.new_data()
-    fid = robot.tool_frame_id
-    frame = model.frames[fid]
-    joint = frame.parentJoint
-    r_jf = frame.placement.rotation
-    g = model.gravity.linear.copy()
+    model, data, fid, joint, r_jf, g = _tool_terms(robot, data)
     n = qb.shape[0]
     a_c = np.empty((n, 3))
     rot_joint = np.empty((n, 3, 3))
@@ -131,13 +139,7 @@ def specific_force_jacobian(
     :class:`SpecificForceJacobian` with ``s`` (N, 3) and ``d_q``, ``d_qd``, ``d_qdd`` (N, 3, 6).
     """
     qb, vb, ab, single = _as_batch(robot, q, qd, qdd)
-    model = robot.model
-    data = data if data is not None else robot.new_data()
-    fid = robot.tool_frame_id
-    frame = model.frames[fid]
-    joint = frame.parentJoint
-    r_jf = frame.placement.rotation
-    g = model.gravity.linear.copy()
+    model, data, fid, joint, r_jf, g = _tool_terms(robot, data)
     n = qb.shape[0]
     dv_dq = np.empty((n, 6, 6))
     da_dq = np.empty((n, 6, 6))
