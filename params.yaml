@@ -246,10 +246,11 @@ planner:
   collision_margin_m: 0.01
   pairs_per_waypoint: 3
   max_motion_time_s: 6.0
-  horizon_growth: 1.2
-  capacity_block: 8
-  suction_capacity_factor: 1.15
+  horizon_growth: 1.1
+  capacity_block: 4
   solver: CLARABEL
+  solver_options:
+    iterative_refinement_enable: false
   sqp:
     max_iterations: 25
     trust_initial: 0.3

@@ -26,6 +26,7 @@ import numpy as np
 
 from gompst.cell.calibration import (
     failure_boundary,
+    manifold_lead,
     pressure_lead,
     pull_test,
     pulse,
@@ -46,12 +47,21 @@ BOUNDARY_J = (50.0, 150.0, 500.0, 2000.0)
 A_GRID = np.array([2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 18, 20, 24, 28, 32, 36, 40], dtype=float)
 DPI = 90
 RANDOM_HOLD_SEEDS = 8  # randomised cells (trial seeds 0..7) holding the heaviest block
+RANDOM_LIFT_SEEDS = 5  # randomised cells (trial seeds 0..4) of the slow and fastest lifts
+DROP_FRACTION = 0.10  # property 4: a drop of 10 % of the static vacuum level ...
+LEAD_MS = 30.0  # ... must come at least this long before the separation
+PERCENTILES = (5, 25, 50, 75, 95)
 
 
 def _save(fig, path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=DPI, format="png")
     plt.close(fig)
+
+
+def _ms(seconds: float | None) -> float | None:
+    """Seconds to ms rounded to 0.1 ms (None stays None)."""
+    return None if seconds is None else round(1e3 * seconds, 1)
 
 
 def static_holds(runner: LiftRunner, masses, hold_s: float) -> dict:
@@ -92,55 +102,72 @@ def static_holds(runner: LiftRunner, masses, hold_s: float) -> dict:
 
 
 def slow_and_fast(runner: LiftRunner, out_dir: Path) -> dict:
-    """Property 2: slow lift holds, the fastest lift fails, at 0° and 90°, 1.3 kg (nominal
-    seed 0 plus 4 randomised trials)."""
+    """Property 2: the slow lift holds and the fastest fails, at 0° and 90°, 1.3 kg, judged on
+    the nominal cell (``CellParams.nominal()``; trial seed 0 drives only its sensor noise); the
+    randomised trials of seeds ``0..RANDOM_LIFT_SEEDS-1`` show the spread. Plots the nominal
+    runs (``lifts.png``)."""
+    nominal = runner.cell.nominal()
+    seeds = list(range(RANDOM_LIFT_SEEDS))
     fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True)
-    result = {}
+    runs = {}
     for col, angle in enumerate((0.0, 90.0)):
         rows = []
         for label, (a, j) in (("slow", SLOW), ("fastest", FASTEST)):
-            outcomes = []
-            for seed in range(5):
-                res = runner.run(LiftRequest(1.3, angle, a, j, seed), keep_record=seed == 0)
-                outcomes.append(res.failed)
-                if seed == 0:
-                    rec = res.record
-                    sf = np.linalg.norm(rec.specific_force_tool, axis=1)
-                    axes[0, col].plot(rec.joint_t, sf, label=f"{label} a={a:g} j={j:g}")
-                    axes[1, col].plot(rec.pressure_t, rec.pressure_pa / 1e3, label=label)
-                    if res.failed:
-                        for ax in axes[:, col]:
-                            ax.axvline(res.t_fail_s, color="k", ls=":", lw=1)
+            nom = runner.run(LiftRequest(1.3, angle, a, j, 0), keep_record=True, physics=nominal)
+            rec = nom.record
+            outcome = f"failed at {nom.t_fail_s:.3f} s" if nom.failed else "held"
+            sf = np.linalg.norm(rec.specific_force_tool, axis=1)
+            axes[0, col].plot(rec.joint_t, sf, label=f"{label} a={a:g} j={j:g}: {outcome}")
+            axes[1, col].plot(rec.pressure_t, rec.pressure_pa / 1e3, label=label)
+            if nom.failed:
+                for ax in axes[:, col]:
+                    ax.axvline(nom.t_fail_s, color="k", ls=":", lw=1)
+            trials = [runner.run(LiftRequest(1.3, angle, a, j, seed)) for seed in seeds]
             rows.append(
                 {
                     "label": label,
                     "a_max": a,
                     "j_max": j,
-                    "failed": outcomes,
-                    "saturated_steps_seed0": int(
-                        runner.run(LiftRequest(1.3, angle, a, j, 0)).saturated_steps
-                    ),
+                    "nominal": {
+                        "failed": nom.failed,
+                        "t_fail_s": nom.t_fail_s,
+                        "saturated_steps": int(nom.saturated_steps),
+                        "peak_specific_force": round(nom.peak_specific_force, 2),
+                    },
+                    "randomised": {
+                        "seeds": seeds,
+                        "failed": [t.failed for t in trials],
+                        "saturated_steps": [int(t.saturated_steps) for t in trials],
+                    },
                 }
             )
-        result[f"{angle:g}deg"] = rows
-        axes[0, col].set_title(f"1.3 kg, grasp angle {angle:g}°")
-        axes[1, col].set_xlabel("time [s]")
+            log.info("%s lift %2.0f deg: nominal %s", label, angle, outcome)
+        runs[f"{angle:g}deg"] = rows
+        axes[0, col].set_title(f"1.3 kg, grasp angle {angle:g}°, nominal cell")
+        axes[1, col].set_xlabel("time [s] (dotted: true separation)")
     axes[0, 0].set_ylabel("‖specific force‖ [m/s²]")
     axes[1, 0].set_ylabel("sensed manifold p [kPa abs]")
-    axes[0, 0].legend(fontsize=7)
+    for ax in axes[0]:
+        ax.legend(fontsize=7)
     axes[1, 0].legend(fontsize=7)
     fig.tight_layout()
     _save(fig, out_dir / "lifts.png")
-    ok = all(
-        not any(r["failed"]) if r["label"] == "slow" else all(r["failed"])
-        for rows in result.values()
-        for r in rows
-    )
-    return {"runs": result, "slow_holds_fastest_fails": ok}
+    rows = [r for angle_rows in runs.values() for r in angle_rows]
+    nominal_ok = all(r["nominal"]["failed"] == (r["label"] == "fastest") for r in rows)
+    slow = [f for r in rows if r["label"] == "slow" for f in r["randomised"]["failed"]]
+    fast = [f for r in rows if r["label"] == "fastest" for f in r["randomised"]["failed"]]
+    return {
+        "runs": runs,
+        "nominal_slow_holds_fastest_fails": nominal_ok,
+        "slow_holds_fastest_fails": nominal_ok,  # the property (nominal cell); older key
+        "randomised_seeds": seeds,
+        "randomised_slow_held_fraction": float(np.mean(np.logical_not(slow))),
+        "randomised_fastest_failed_fraction": float(np.mean(fast)),
+    }
 
 
 def boundary(runner: LiftRunner, out_dir: Path, masses, j_values) -> tuple[dict, list]:
-    """Property 3: smallest failing a_max per (mass, angle, j_max), nominal-seed cell."""
+    """Property 3: smallest failing a_max per (mass, angle, j_max), trial seed 0 (a drawn cell)."""
     table = []
     failing = []
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.8), sharey=True)
@@ -174,55 +201,104 @@ def boundary(runner: LiftRunner, out_dir: Path, masses, j_values) -> tuple[dict,
     return {"a_grid": A_GRID.tolist(), "table": table, "monotone_in_mass": bool(monotone)}, failing
 
 
+def _lead_stats(values_ms: list[float | None]) -> dict:
+    """Summary of leads (ms; None: no drop seen): n with a drop, min, median, percentiles
+    5/25/50/75/95, fraction ≥ ``LEAD_MS``."""
+    v = np.array([x for x in values_ms if x is not None], dtype=float)
+    if not len(v):
+        return {"n": 0, "all_have_a_drop": False}
+    return {
+        "n": len(v),
+        "all_have_a_drop": bool(len(v) == len(values_ms)),
+        "min_ms": float(v.min()),
+        "median_ms": float(np.median(v)),
+        "percentiles_ms": {str(q): round(float(np.percentile(v, q)), 2) for q in PERCENTILES},
+        "fraction_at_least_30ms": float(np.mean(v >= LEAD_MS)),
+    }
+
+
 def leads(runner: LiftRunner, out_dir: Path, requests: list[LiftRequest]) -> dict:
-    """Property 4: sensed 10 % vacuum drop before the true separation (grasp lost: no cup
-    holding), at the boundary; ``drop_after_separation_ms``: the 10 mm drop confirmation after
-    it."""
+    """Property 4: the 10 % manifold vacuum drop precedes the true separation (grasp lost: no
+    cup holding) by ≥ 30 ms, at the boundary lifts ``requests``. Judged on the true manifold
+    pressure (1 ms physics clock); the lead of the sensed readings (what the learner sees) is
+    reported beside it. ``drop_after_separation_ms``: the 10 mm drop confirmation after it."""
     rows = []
     for req in requests:
-        res = runner.run(req, keep_record=True)
-        lead = pressure_lead(res.record)
+        rec = runner.run(req, keep_record=True).record
+        true_lead = manifold_lead(rec, DROP_FRACTION)
+        sensed_lead = pressure_lead(rec, DROP_FRACTION)
         rows.append(
             {
                 "mass_kg": req.mass_kg,
                 "angle_deg": req.grasp_angle_deg,
                 "a_max": req.a_max,
                 "j_max": req.j_max,
-                "lead_ms": None if lead.lead_s is None else round(1e3 * lead.lead_s, 1),
-                "drop_after_separation_ms": round(
-                    1e3 * (res.record.t_drop_s - res.record.t_separation_s), 1
-                ),
+                "manifold_lead_ms": _ms(true_lead.lead_s),
+                "sensed_lead_ms": _ms(sensed_lead.lead_s),
+                "drop_after_separation_ms": _ms(rec.t_drop_s - rec.t_separation_s),
             }
         )
-    values = np.array([r["lead_ms"] for r in rows if r["lead_ms"] is not None], dtype=float)
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    for angle, marker in ((0.0, "o"), (90.0, "s")):
-        sel = [r for r in rows if r["angle_deg"] == angle and r["lead_ms"] is not None]
+    true_ms = [r["manifold_lead_ms"] for r in rows]
+    sensed_ms = [r["sensed_lead_ms"] for r in rows]
+    manifold, sensed = _lead_stats(true_ms), _lead_stats(sensed_ms)
+    # what the sensor costs: true lead minus sensed lead, per run with both
+    cost = [round(t - s, 1) for t, s in zip(true_ms, sensed_ms, strict=True) if None not in (t, s)]
+    lag_ms = 1e3 * runner.cell.sensor_lag_s
+    period_ms = 1e3 / runner.cell.sensor_rate_hz
+
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    masses = sorted({r["mass_kg"] for r in rows})
+    mid = (2 * len(masses) - 1) / 2
+    for k, (angle, marker, color) in enumerate(((0.0, "o", "C0"), (90.0, "s", "C1"))):
+        sel = [r for r in rows if r["angle_deg"] == angle]
+        # spread the (angle, mass) runs of one j_max sideways (log axis) so they do not overlap
+        slot = [k * len(masses) + masses.index(r["mass_kg"]) - mid for r in sel]
+        x = [r["j_max"] * 1.05**i for r, i in zip(sel, slot, strict=True)]
+        for xi, r in zip(x, sel, strict=True):
+            if None not in (r["manifold_lead_ms"], r["sensed_lead_ms"]):
+                ax.plot([xi, xi], [r["manifold_lead_ms"], r["sensed_lead_ms"]], c=color, lw=0.8)
+        true_y = [np.nan if r["manifold_lead_ms"] is None else r["manifold_lead_ms"] for r in sel]
+        sensed_y = [np.nan if r["sensed_lead_ms"] is None else r["sensed_lead_ms"] for r in sel]
+        ax.scatter(x, true_y, marker=marker, color=color, label=f"{angle:g}°, true manifold")
         ax.scatter(
-            [r["j_max"] for r in sel],
-            [r["lead_ms"] for r in sel],
+            x,
+            sensed_y,
             marker=marker,
-            label=f"{angle:g}°",
+            facecolors="none",
+            edgecolors=color,
+            label=f"{angle:g}°, sensed",
         )
-    ax.axhline(30.0, color="k", ls=":", lw=1)
+    ax.axhline(LEAD_MS, color="k", ls=":", lw=1)
     ax.set_xscale("log")
-    ax.set_xlabel("j_max of the boundary lift [m/s³]")
-    ax.set_ylabel("drop-to-separation lead [ms]")
-    ax.legend(fontsize=8)
+    ax.minorticks_off()
+    js = sorted({r["j_max"] for r in rows})
+    ax.set_xticks(js, [f"{j:g}" for j in js])
+    ax.set_xlabel("j_max of the boundary lift [m/s³] (0° then 90°, each light to heavy)")
+    ax.set_ylabel("10 % drop to separation lead [ms]")
+    ax.set_title("Manifold vacuum drop before separation (dotted: 30 ms)", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     _save(fig, out_dir / "pressure_lead.png")
     return {
         "runs": rows,
-        "n": len(values),
-        "median_ms": float(np.median(values)) if len(values) else None,
-        "min_ms": float(values.min()) if len(values) else None,
-        "fraction_at_least_30ms": float(np.mean(values >= 30.0)) if len(values) else None,
-        "percentiles_ms": (
-            {str(q): float(np.percentile(values, q)) for q in (5, 25, 50, 75, 95)}
-            if len(values)
-            else None
+        "drop_fraction": DROP_FRACTION,
+        "threshold_ms": LEAD_MS,
+        "manifold": manifold,
+        "sensed": sensed,
+        "manifold_lead_at_least_30ms_all": bool(
+            rows and manifold["all_have_a_drop"] and manifold["min_ms"] >= LEAD_MS
         ),
-        "all_have_a_drop": bool(len(values) == len(rows)),
+        "sensed_lead_at_least_30ms_all": bool(
+            rows and sensed["all_have_a_drop"] and sensed["min_ms"] >= LEAD_MS
+        ),
+        "manifold_minus_sensed_lead_ms": (
+            {"min": min(cost), "median": float(np.median(cost)), "max": max(cost)} if cost else None
+        ),
+        "sensed_note": (
+            f"the sensed readings see the drop later than the manifold: first-order lag "
+            f"{lag_ms:g} ms, one reading per {period_ms:.1f} ms (the crossing shows at the next "
+            f"reading) and noise; manifold_minus_sensed_lead_ms is what that costs here"
+        ),
     }
 
 

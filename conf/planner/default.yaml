@@ -5,10 +5,11 @@ h: 6                           # GOMP-ST history length of the headline model
 collision_margin_m: 0.01       # signed distance kept between robot/gripper/block and every obstacle
 pairs_per_waypoint: 3          # collision rows per waypoint: the nearest (body, obstacle) pairs
 max_motion_time_s: 6.0         # the horizon search gives up above this motion time
-horizon_growth: 1.2            # geometric growth of H while bracketing the smallest feasible H
-capacity_block: 8              # compiled QPs hold N = multiple of this many waypoints (reuse)
-suction_capacity_factor: 1.15  # with a suction constraint, size the QP for H up to this x Ruckig
+horizon_growth: 1.1            # geometric growth of H while bracketing the smallest feasible H
+capacity_block: 4              # compiled QP of horizon H: N = smallest multiple of this >= H + 1
 solver: CLARABEL               # QP solver (OSQP measured unreliable here: docs/planner.md)
+solver_options:                # Clarabel settings for every QP (benchmarks/README.md)
+  iterative_refinement_enable: false  # -35 % per solve; dynamics residuals stay ~1e-11
 sqp:                           # trust region / l1 penalty (gompst.planner.sqp.SQPSettings)
   max_iterations: 25
   trust_initial: 0.3           # trust box in units of (1 rad, qd_max, qdd_max)

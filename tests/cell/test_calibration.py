@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import itertools
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from gompst.cell.calibration import (
     failure_boundary,
+    manifold_lead,
     pressure_lead,
     pull_test,
     pulse,
@@ -32,16 +34,57 @@ def test_history_short_pulse_survived_sustained_fails(runner):
 
 @pytest.mark.parametrize(("mass", "angle", "j_max"), [(2.0, 0.0, 2000.0), (1.7, 0.0, 500.0)])
 def test_pressure_drops_well_before_separation_at_the_boundary(runner, mass, angle, j_max):
-    """Property 4 for peel failures at the boundary: ≥ 10 % sensed drop ≥ 30 ms before the grasp
-    is lost, to the sensor's time resolution (the sensed drop time is a sample time: one 6 ms
-    period of slack; the calibration reports 90 % of boundary failures at ≥ 30 ms)."""
+    """Property 4 for peel failures at the boundary: the true manifold vacuum falls ≥ 10 % at
+    least 30 ms before the grasp is lost; the sensed readings show it at least 30 ms less one
+    sensor period before (the sensed drop time is a sample time, behind a 4 ms lag)."""
     grid = np.array([3, 4, 5, 6, 8, 10, 12, 15, 18, 22, 26, 30, 35, 40], dtype=float)
     a_fail = failure_boundary(runner, mass, angle, j_max, grid, seed=0)
     assert a_fail is not None
     res = runner.run(LiftRequest(mass, angle, a_fail, j_max, 0), keep_record=True)
-    lead = pressure_lead(res.record)
-    assert lead.lead_s is not None
-    assert lead.lead_s >= 0.030 - 1.0 / runner.cell.sensor_rate_hz
+    true_lead = manifold_lead(res.record)
+    assert true_lead.lead_s is not None
+    assert true_lead.lead_s >= 0.030
+    sensed = pressure_lead(res.record)
+    assert sensed.lead_s is not None
+    assert sensed.lead_s >= 0.030 - 1.0 / runner.cell.sensor_rate_hz
+    assert sensed.t_drop_s > true_lead.t_drop_s  # the sensor can only see it later
+
+
+def _ramp_record(t_separation_s: float | None) -> SimpleNamespace:
+    """A RunRecord-like trace on a 1 ms clock: 30 kPa gauge static until motion start (0.25 s)
+    but for one dip to 10 kPa at 10 ms (ignored by the median and, being before motion start,
+    by the drop search), then from 0.3005 s the vacuum falls at 100 kPa/s: it crosses 27 kPa
+    (10 % down) at 0.3305 s, first sample below 0.331 s. Sensed: every 6th sample (6 ms)."""
+    p_atm = 101325.0
+    t = np.arange(0.0, 0.5, 0.001)
+    gauge = np.where(t > 0.3005, 30e3 - 100e3 * (t - 0.3005), 30e3)
+    gauge[10] = 10e3
+    p = p_atm - gauge
+    return SimpleNamespace(
+        truth_t=t,
+        manifold_pa=p,
+        pressure_t=t[::6],
+        pressure_pa=p[::6],
+        motion_start_s=0.25,
+        t_separation_s=t_separation_s,
+    )
+
+
+def test_manifold_lead_of_a_known_ramp():
+    rec = _ramp_record(t_separation_s=0.371)
+    lead = manifold_lead(rec)
+    assert lead.static_gauge_kpa == pytest.approx(30.0)
+    assert lead.t_drop_s == pytest.approx(0.331)
+    assert lead.t_separation_s == 0.371
+    assert lead.lead_s == pytest.approx(0.040)
+    # same definition on the sensor's clock: the first reading below is at 0.336 s
+    assert pressure_lead(rec).t_drop_s == pytest.approx(0.336)
+    assert pressure_lead(rec).lead_s == pytest.approx(0.035)
+    # a larger fraction is crossed later: 20 % (24 kPa) at 0.3605 s, first sample 0.361 s
+    assert manifold_lead(rec, fraction=0.20).t_drop_s == pytest.approx(0.361)
+    held = manifold_lead(_ramp_record(t_separation_s=None))
+    assert held.t_drop_s == pytest.approx(0.331)
+    assert held.lead_s is None
 
 
 def test_pressure_drop_precedes_every_separation(runner):

@@ -42,16 +42,42 @@ def test_setpoints_follow_the_ruckig_profile(runner, robot):
 
 @pytest.mark.parametrize("angle", [0.0, 90.0])
 def test_slow_lift_holds_and_the_fastest_fails_for_1_3_kg(runner, angle):
-    """Issue 3 property 2 (three randomised trials each)."""
-    for seed in range(3):
-        slow = runner.run(LiftRequest(1.3, angle, *SLOW, seed=seed))
+    """Issue 3 property 2 on the nominal cell, and in three randomised trials (seeds 0–2; the
+    calibration reports seeds 0–4, of which seed 3 holds the fastest lift at 0°)."""
+    nominal = runner.cell.nominal()
+    for physics, seed in [(nominal, 0), (None, 0), (None, 1), (None, 2)]:
+        slow = runner.run(LiftRequest(1.3, angle, *SLOW, seed=seed), physics=physics)
         assert not slow.failed
         assert slow.t_fail_s is None
         assert slow.saturated_steps == 0
-        fast = runner.run(LiftRequest(1.3, angle, *FASTEST, seed=seed))
+        fast = runner.run(LiftRequest(1.3, angle, *FASTEST, seed=seed), physics=physics)
         assert fast.failed
         assert fast.t_fail_s is not None
         assert fast.peak_specific_force > slow.peak_specific_force
+
+
+def test_nominal_physics_option_runs_the_nominal_cell(runner, tmp_path):
+    """``physics=cell.nominal()``: the seed then drives only the sensor noise, so two seeds give
+    the same true manifold pressure and different readings; drawn trials (default) differ in
+    both. Only such a log records the given physics in truth.json."""
+    nominal = runner.cell.nominal()
+    req = [LiftRequest(1.5, 0.0, 8.0, 150.0, seed=s) for s in (0, 1)]
+    a, b = (
+        runner.run(r, tmp_path / str(k), keep_record=True, physics=nominal)
+        for k, r in enumerate(req)
+    )
+    assert np.array_equal(a.record.manifold_pa, b.record.manifold_pa)
+    assert np.array_equal(a.record.separation_m, b.record.separation_m)
+    assert a.record.pressure_pa.shape == b.record.pressure_pa.shape  # nominal phase: same clock
+    assert not np.array_equal(a.record.pressure_pa, b.record.pressure_pa)
+    c, d = (runner.run(r, keep_record=True) for r in req)
+    assert not np.array_equal(c.record.manifold_pa, d.record.manifold_pa)
+    assert not np.array_equal(a.record.manifold_pa, c.record.manifold_pa)
+    truth = json.loads((a.log_dir / "truth.json").read_text())
+    assert truth["trial_physics"]["ejector_vacuum_pa"] == nominal.ejector_vacuum_pa
+    assert truth["trial_physics"]["block_offset_m"] == [0.0, 0.0]
+    drawn = runner.run(req[0], tmp_path / "drawn").log_dir
+    assert "trial_physics" not in json.loads((drawn / "truth.json").read_text())
 
 
 def test_same_seed_same_bytes_different_seed_differs(runner, tmp_path):

@@ -94,8 +94,10 @@ def pull_test(
 
 @dataclass(frozen=True)
 class PressureLead:
-    """When the sensed manifold vacuum first fell ≥ ``fraction`` below its static level, and how
-    long before the true separation (s; None when the lift held or it never fell)."""
+    """When the manifold vacuum (gauge) first fell ≥ ``fraction`` below its static level after
+    motion start (``t_drop_s``, s), its static level (kPa gauge: median before motion start),
+    and how long before the true separation that was (``lead_s``, s; None when the lift held or
+    the vacuum never fell)."""
 
     static_gauge_kpa: float
     t_drop_s: float | None
@@ -103,17 +105,53 @@ class PressureLead:
     lead_s: float | None
 
 
-def pressure_lead(record: RunRecord, fraction: float = 0.10, p_atm_pa: float = 101325.0):
-    """Sensor-based drop time of ``record`` (readings as logged) against its true separation."""
-    t, p = record.pressure_t, record.pressure_pa
-    before = t < record.motion_start_s
-    static = float(np.median(p_atm_pa - p[before])) if np.any(before) else float(p_atm_pa - p[0])
+def _lead(
+    t: np.ndarray,
+    p: np.ndarray,
+    motion_start_s: float,
+    t_separation_s: float | None,
+    fraction: float,
+    p_atm_pa: float,
+) -> PressureLead:
+    """:class:`PressureLead` of one pressure trace: ``t`` (K,) s, ``p`` (K,) absolute Pa."""
+    before = t < motion_start_s
     gauge = p_atm_pa - p
+    static = float(np.median(gauge[before])) if np.any(before) else float(gauge[0])
     idx = np.flatnonzero((gauge < (1.0 - fraction) * static) & ~before)
     t_drop = float(t[idx[0]]) if len(idx) else None
-    t_sep = record.t_separation_s
-    lead = None if (t_drop is None or t_sep is None) else t_sep - t_drop
-    return PressureLead(static / 1e3, t_drop, t_sep, lead)
+    lead = None if (t_drop is None or t_separation_s is None) else t_separation_s - t_drop
+    return PressureLead(static / 1e3, t_drop, t_separation_s, lead)
+
+
+def pressure_lead(
+    record: RunRecord, fraction: float = 0.10, p_atm_pa: float = 101325.0
+) -> PressureLead:
+    """Lead of the *sensed* drop (readings as logged, what the learner sees: 4 ms lag, one
+    reading per 6 ms) over the true separation of ``record``."""
+    return _lead(
+        record.pressure_t,
+        record.pressure_pa,
+        record.motion_start_s,
+        record.t_separation_s,
+        fraction,
+        p_atm_pa,
+    )
+
+
+def manifold_lead(
+    record: RunRecord, fraction: float = 0.10, p_atm_pa: float = 101325.0
+) -> PressureLead:
+    """Lead of the drop of the *true* manifold pressure (``record.manifold_pa`` on the 1 ms
+    physics clock, no sensor) over the true separation of ``record``; same definition as
+    :func:`pressure_lead`."""
+    return _lead(
+        record.truth_t,
+        record.manifold_pa,
+        record.motion_start_s,
+        record.t_separation_s,
+        fraction,
+        p_atm_pa,
+    )
 
 
 def failure_boundary(

@@ -14,7 +14,7 @@ the cell at 125 Hz; the block is held ``hold_s`` at the top so late failures sho
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
-from gompst.cell.params import CellParams
+from gompst.cell.params import CellParams, TrialPhysics
 from gompst.cell.scene import CellScene, build_scene
 from gompst.cell.simulate import RunRecord, Setpoints, simulate
 from gompst.robot.model import BlockSpec, RobotModel
@@ -239,20 +239,38 @@ class LiftRunner:
         return Setpoints(period, q, qd, qdd)
 
     def run(
-        self, request: LiftRequest, log_dir: Path | str | None = None, keep_record: bool = False
+        self,
+        request: LiftRequest,
+        log_dir: Path | str | None = None,
+        keep_record: bool = False,
+        *,
+        physics: TrialPhysics | None = None,
     ) -> LiftResult:
-        """Execute one lift; write its raw log to ``log_dir / request.lift_id`` when given."""
+        """Execute one lift; write its raw log to ``log_dir / request.lift_id`` when given.
+
+        Args:
+            request: the lift (mass kg, grasp angle deg, a_max m/s², j_max m/s³, seed).
+            log_dir: parent folder of the raw log; None writes nothing.
+            keep_record: attach the full :class:`RunRecord` (1 ms truth) to the result.
+            physics: the trial's physics. None (data collection) draws it from
+                ``request.seed`` with :meth:`CellParams.sample_trial`; pass
+                ``self.cell.nominal()`` to run the nominal cell. The generator is seeded from
+                ``request.seed`` either way and drives the sensor noise (with ``physics``
+                given no draw precedes the noise, so the readings differ from those of the
+                drawn trial of that seed). A log of such a run records the given physics in
+                ``truth.json`` (``trial_physics``, SI units): its seed no longer reproduces it.
+        """
         request.validate()
         rng = np.random.default_rng(request.seed)
-        physics = self.cell.sample_trial(rng)
+        trial = self.cell.sample_trial(rng) if physics is None else physics
         sp = self.setpoints(request)
         scene = self.scene(request.mass_kg)
-        record = simulate(scene, physics, sp, rng, hold_after_s=self.cell.lift.hold_s)
+        record = simulate(scene, trial, sp, rng, hold_after_s=self.cell.lift.hold_s)
         i0 = int(np.searchsorted(record.joint_t, record.motion_start_s - 1e-9))
         peak = float(np.max(np.linalg.norm(record.specific_force_tool[i0:], axis=1)))
         out_dir = None
         if log_dir is not None:
-            out_dir = self.write_log(request, record, Path(log_dir))
+            out_dir = self.write_log(request, record, Path(log_dir), physics=physics)
         return LiftResult(
             failed=record.failed,
             t_fail_s=record.t_separation_s,
@@ -264,8 +282,15 @@ class LiftRunner:
             t_drop_s=record.t_drop_s,
         )
 
-    def write_log(self, request: LiftRequest, record: RunRecord, parent: Path) -> Path:
-        """Raw log (DESIGN §4) + the cell's ground truth, through ``gompst.data.rawlog``."""
+    def write_log(
+        self,
+        request: LiftRequest,
+        record: RunRecord,
+        parent: Path,
+        physics: TrialPhysics | None = None,
+    ) -> Path:
+        """Raw log (DESIGN §4) + the cell's ground truth, through ``gompst.data.rawlog``;
+        ``physics``, when the caller chose it (not drawn from the seed), goes to ``truth.json``."""
         from gompst.data.rawlog import JointLimits, RawLogMeta, write_raw_log
 
         joints: dict[str, np.ndarray] = {"timestamp": record.joint_t}
@@ -299,6 +324,8 @@ class LiftRunner:
             "saturated_steps": record.saturated_steps,
             "max_torque_ratio": record.max_torque_ratio,
         }
+        if physics is not None:  # only then: logs of drawn trials stay byte-identical
+            truth["trial_physics"] = asdict(physics)
         dt = float(record.truth_t[1] - record.truth_t[0])
         idx = np.minimum(np.round(record.joint_t / dt).astype(int), len(record.truth_t) - 1)
         arrays = {

@@ -109,6 +109,7 @@ def search_horizon(
     h_floor: int = 0,
     gallop: bool = True,
     cold_retries: int = 0,
+    warm_from_failures: bool = False,
 ) -> HorizonSearchResult:
     """Bracket-and-bisect for the smallest feasible horizon.
 
@@ -129,8 +130,15 @@ def search_horizon(
     def attempt(h: int, force_cold: bool = False) -> bool:
         nonlocal best_h
         cold = best_h is None or force_cold
-        # warm start only from a feasible trajectory; a failed iterate makes a poor start
+        # Warm start from the smallest feasible trajectory. Before any success, a longer horizon
+        # may start from the last failed iterate of a shorter one: slowed down to ``h`` steps it
+        # is usually near-feasible (lower accelerations), while downwards a failed iterate makes
+        # a poor start.
         src = (results[best_h].x, best_h) if not cold else (None, None)
+        if cold and not force_cold and warm_from_failures:
+            below = [k for k in results if k < h and results[k].x is not None]
+            if below:
+                src = (results[max(below)].x, max(below))
         res = solve_at(h, src[0], src[1])
         results[h] = res
         tried[h] = res.status
@@ -142,19 +150,25 @@ def search_horizon(
             best_h = h
         return res.feasible
 
-    h = max(h_floor + 1, 1, min(h_initial, h_max))
-    lo_bad: int | None = None
-    if attempt(h):
-        hi_good, step = h, 1
+    def gallop_down(hi_good: int) -> tuple[int, int]:
+        """From a feasible ``hi_good``, step down by 1, 2, 4, … to the first failure (or down to
+        a failure already known below). Returns the new (lo_bad, hi_good) bracket."""
+        step = 1
         while hi_good > h_floor + 1:
-            cand = max(h_floor + 1, hi_good - step)
+            known = [k for k, st in tried.items() if k < hi_good and st != "feasible"]
+            floor = max(known, default=h_floor)
+            cand = max(floor, hi_good - step)
+            if cand == floor:
+                return floor, hi_good  # the next step down is a known failure (or the floor)
             if attempt(cand):
                 hi_good, step = cand, 2 * step if gallop else 1
             else:
-                lo_bad = cand
-                break
-        if lo_bad is None:
-            lo_bad = h_floor
+                return cand, hi_good
+        return h_floor, hi_good
+
+    h = max(h_floor + 1, 1, min(h_initial, h_max))
+    if attempt(h):
+        lo_bad, hi_good = gallop_down(h)
     else:
         lo_bad = h
         while True:
@@ -181,9 +195,9 @@ def search_horizon(
         if lo_bad >= 1 and lo_bad in cold_failures and lo_bad not in retried:
             retried.add(lo_bad)
             if attempt(lo_bad):
-                hi_good = lo_bad
-                below = [k for k, st in tried.items() if k < lo_bad and st != "feasible"]
-                lo_bad = max(below, default=h_floor)
+                # gallop on down from it rather than bisect to the floor: the answer is most
+                # likely just below, and every failure costs a full SQP
+                lo_bad, hi_good = gallop_down(lo_bad)
                 continue
         # Conversely, a failure warm-started from the solution just above it may be that
         # solution's local minimum (the interpolated trajectory keeps its homotopy class):
@@ -198,9 +212,7 @@ def search_horizon(
             retried.add(lo_bad)
             cold_retries -= 1
             if attempt(lo_bad, force_cold=True):
-                hi_good = lo_bad
-                below = [k for k, st in tried.items() if k < lo_bad and st != "feasible"]
-                lo_bad = max(below, default=h_floor)
+                lo_bad, hi_good = gallop_down(lo_bad)
                 continue
         break
     return HorizonSearchResult(hi_good, results[hi_good], tried, h_max=h_max)

@@ -116,12 +116,15 @@ class PlannerSettings:
     max_motion_time_s: float = 6.0
     horizon_growth: float = 1.2
     capacity_block: int = 8
-    suction_capacity_factor: float = 1.15
     scaled_estimate: bool = False
     horizon_gallop: bool = True
     cold_retries: int = 0
     min_acceleration_estimate: bool = False
+    warm_from_failures: bool = True
+    reference_start: bool = True
     solver: str = "CLARABEL"
+    #: Clarabel settings applied to every QP solve (``planner.solver_options``)
+    solver_options: dict = field(default_factory=dict)
     sqp: SQPSettings = field(default_factory=SQPSettings)
 
     @classmethod
@@ -141,11 +144,12 @@ class PlannerSettings:
             ("max_motion_time_s", float),
             ("horizon_growth", float),
             ("capacity_block", int),
-            ("suction_capacity_factor", float),
             ("scaled_estimate", bool),
             ("horizon_gallop", bool),
             ("cold_retries", int),
             ("min_acceleration_estimate", bool),
+            ("warm_from_failures", bool),
+            ("reference_start", bool),
             ("solver", str),
         ):
             if key in planner:
@@ -155,6 +159,10 @@ class PlannerSettings:
                 if not isinstance(v, kind) or (isinstance(v, bool) and kind is not bool):
                     raise ConfigError(f"config key 'planner.{key}' must be {kind.__name__}")
                 values[key] = v
+        options = planner.get("solver_options", {}) or {}
+        if not isinstance(options, dict):
+            raise ConfigError("config key 'planner.solver_options' must be a mapping")
+        values["solver_options"] = dict(options)
         sqp_cfg = planner.get("sqp", {}) or {}
         sqp_fields = SQPSettings.__dataclass_fields__
         for key in sqp_cfg:
@@ -250,7 +258,7 @@ def _line_guess(start_q: np.ndarray, goal_q: np.ndarray, horizon: int, n: int, d
 
 
 def _capacity(horizon: int, block: int) -> int:
-    return block * math.ceil((horizon + 2) / block)
+    return block * math.ceil((horizon + 1) / block)
 
 
 def _infeasible(reason: str, t0: float, **kw: Any) -> PlanResult:
@@ -386,14 +394,20 @@ def plan(
     state: dict[str, Any] = {"qp": None}
     new_qps: list = []
     cols = [constraint_columns(c) for c in constraints]
-    guess_factor = 1.0 if suction is None else settings.suction_capacity_factor
     linear_ok = {"min": h_max + 1}  # smallest horizon proven feasible for the linear part
+
+    def capacity_for(horizon: int) -> int:
+        """Waypoints of the compiled QP that serves ``horizon``: the smallest multiple of
+        ``capacity_block`` that holds the ``H + 1`` waypoints (1: exactly ``H + 1``). Waypoints
+        past ``H`` are pinned to the goal and only cost solve time, so the block trades solve
+        time (small blocks) against compiled problems per search (large blocks)."""
+        return _capacity(horizon, settings.capacity_block)
 
     def qp_for(horizon: int):
         qp = state["qp"]
-        if qp is not None and horizon <= qp.n - 1:
+        n = capacity_for(horizon)
+        if qp is not None and qp.n == n:
             return qp
-        n = _capacity(max(horizon, int(guess_factor * h0)), settings.capacity_block)
         probe = _line_guess(start_q, goal_q, min(horizon, n - 1), n, dt)
         values = [c.values(probe[:, 0:6], probe[:, 6:12], probe[:, 12:18]) for c in constraints]
         groups = tuple(
@@ -407,6 +421,7 @@ def plan(
     def get_qp(structure: QPStructure):
         before = cache.compiles
         qp = cache.get(structure)
+        qp.solver_options = settings.solver_options
         if cache.compiles != before:
             new_qps.append(qp)  # compiled during this plan: its compile time is ours
         return qp
@@ -420,7 +435,7 @@ def plan(
     def jgomp_reference(horizon: int) -> np.ndarray | None:
         """(n, 18) the J-GOMP trajectory (limits + collision, no suction rows) at ``horizon``,
         or None if the linear QP or the collision SQP fails there."""
-        n = _capacity(max(horizon, int(guess_factor * h0)), settings.capacity_block)
+        n = capacity_for(horizon)
         lin = get_qp(QPStructure(n, (), settings.solver))
         lin.set_problem(limits, start_q, goal_q, horizon)
         lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
@@ -485,7 +500,7 @@ def plan(
     def min_acceleration_estimate(lo: int, hi: int) -> int:
         """Smallest ``H`` in ``(lo, hi]`` whose minimum-acceleration motion (the linear QP alone,
         no obstacles) satisfies the suction rows, by bisection (``hi`` if none below it)."""
-        n = _capacity(max(hi, int(guess_factor * h0)), settings.capacity_block)
+        n = capacity_for(hi)
         lin = get_qp(QPStructure(n, (), settings.solver))
         while hi - lo > 1:
             mid = (lo + hi) // 2
@@ -577,6 +592,24 @@ def plan(
     # measured, not a proven, bound — hence the slack).
     h_floor = max(0, h0 - 3)
     h_start = h0
+    if suction_checks and settings.reference_start and not settings.scaled_estimate:
+        # Constrained presets: the J-GOMP motion at H_0 (the cheap group-free QP + the
+        # collision-only SQP) is what a cold start at H_0 would begin from anyway. At H_0 it is
+        # nearly the only motion there is (Ruckig's bound), so if it violates a suction row the
+        # search starts one growth step higher, from that motion slowed down, rather than
+        # spending a full suction SQP on H_0 first (docs/planner.md).
+        # If the collision-only SQP cannot clear the obstacles from a cold start at H_0 (it
+        # can stall with the arm through a box), a longer horizon usually can.
+        h_ref = h0
+        for _ in range(3):
+            ref = jgomp_reference(h_ref)
+            if ref is not None:
+                h_start = h_ref
+                if not suction_ok(ref, h_ref):
+                    h_start = min(h_max, max(h_ref + 1, math.ceil(settings.horizon_growth * h_ref)))
+                state["seed"] = (ref, h_ref, h_start)
+                break
+            h_ref = min(h_max, max(h_ref + 1, math.ceil(settings.horizon_growth * h_ref)))
     if suction_checks and settings.scaled_estimate:
         # Constrained presets: start the search where the J-GOMP motion, uniformly slowed down,
         # first satisfies the suction rows (an upper estimate of the answer, usually feasible at
@@ -600,6 +633,7 @@ def plan(
         h_floor=h_floor,
         gallop=settings.horizon_gallop,
         cold_retries=settings.cold_retries if suction_checks else 0,
+        warm_from_failures=settings.warm_from_failures,
     )
     stats["compile_s"] = sum(qp.stats.compile_time_s for qp in new_qps)
     timings = {k: float(v) for k, v in stats.items() if k.endswith("_s")}

@@ -164,7 +164,15 @@ class TransportQP:
         self.n = n
         self.stats = QPStats()
         t0 = time.perf_counter()
-        X = cp.Variable((n, STATE_DIM), name="X")
+        # Three variables rather than one (N, 18) variable: ``sum_squares`` of a whole variable
+        # goes into the QP's P matrix directly, while ``sum_squares`` of a slice makes CVXPY add
+        # N·6 auxiliary variables and equality rows (measured ~10 % of the KKT system).
+        self._blocks = (
+            cp.Variable((n, N_JOINTS), name="q"),
+            cp.Variable((n, N_JOINTS), name="qd"),
+            cp.Variable((n, N_JOINTS), name="qdd"),
+        )
+        X = cp.hstack(self._blocks)
         self.X = X
         self.dt = cp.Parameter(nonneg=True, name="dt")
         self.dt2h = cp.Parameter(nonneg=True, name="dt2_half")
@@ -206,7 +214,7 @@ class TransportQP:
             self.group_rhs.append(rhs)
             self.slacks.append(slack)
             penalty_terms.append(cp.sum(slack))
-        smooth = 0.5 * self.weight * cp.sum_squares(X[:, QDD])
+        smooth = 0.5 * self.weight * cp.sum_squares(self._blocks[2])
         objective = smooth + (
             self.penalty * cp.sum(cp.hstack(penalty_terms)) if penalty_terms else 0
         )
@@ -245,6 +253,23 @@ class TransportQP:
         self._goal = np.concatenate([goal_q, zeros, zeros])
         self.weight.value = float(objective_weight)
         self.horizon = horizon
+
+    def linear_violation(self, x: np.ndarray) -> float:
+        """Worst violation by ``x`` (N, 18) of the linear constraints set by ``set_problem``
+        (start state, pinned tail, dynamics, joint boxes, jerk), in their own units; 0 if all
+        hold. Lets the SQP take a warm start that already satisfies them without a QP."""
+        dt, dt2h = float(self.dt.value), float(self.dt2h.value)
+        q, qd, qdd = x[:, Q], x[:, QD], x[:, QDD]
+        worst = [
+            np.abs(x[0] - self.start.value).max(),
+            np.abs(x[self._tail :] - self._goal).max(),
+            np.abs(q[1:] - q[:-1] - dt * qd[:-1] - dt2h * qdd[:-1]).max(),
+            np.abs(qd[1:] - qd[:-1] - dt * qdd[:-1]).max(),
+            np.max(self._lo - x),
+            np.max(x - self._hi),
+            np.max(np.abs(np.diff(qdd, axis=0)) - self.jdt.value),
+        ]
+        return max(0.0, float(max(worst)))
 
     def set_iterate(
         self,
@@ -328,7 +353,7 @@ class QPCache:
     cache. ``max_entries`` bounds memory (oldest evicted first).
     """
 
-    max_entries: int = 16
+    max_entries: int = 64
     _entries: dict = field(default_factory=dict)
     compiles: int = 0
 

@@ -67,12 +67,14 @@ class SQPSettings:
     penalty_growth: float = 10.0
     penalty_max: float = 1e8
     constraint_tol: float = 1e-4
+    linear_tol: float = 1e-7
     linearisation_margin: float = 1e-3
     improvement_tol: float = 1e-5
     projection_trust: float = 1e3
     projection_trust_retry: float = 10.0
     stall_ratio: float = 0.95
     stall_window: int = 5
+    extrapolate_limit: bool = True
     stop_when_feasible: bool = True
 
 
@@ -181,6 +183,15 @@ def run_sqp(
     # Iteration 0: projection onto the linear constraints (+ linearised rows, penalised).
     penalty = settings.penalty_initial
     values = eval_timed(x_init)
+    if (
+        settings.stop_when_feasible
+        and _violation_max(values) <= settings.constraint_tol
+        and qp.linear_violation(x_init) <= settings.linear_tol
+    ):
+        # A warm start that already satisfies everything (e.g. the J-GOMP reference at its own
+        # horizon): the unbounded projection QP would only move it to the minimum-acceleration
+        # motion, which may violate the non-linear rows again.
+        return SQPResult("feasible", x_init.copy(), _violation_max(values), 0, 0, "", timings)
     for trust0 in (settings.projection_trust, settings.projection_trust_retry):
         qp.set_iterate(x_init, scale * trust0, penalty, linearisation(values))
         sol = solve_timed()
@@ -243,6 +254,25 @@ def run_sqp(
             history.append(viol_max)
             w = settings.stall_window
             crawling = len(history) > w and history[-1] > settings.stall_ratio * history[-1 - w]
+            if settings.extrapolate_limit and len(history) > w and not crawling:
+                # Decreasing, but at this geometric rate it would not reach the tolerance within
+                # twice the iterations left: the limit's verdict (infeasible) is known now,
+                # without spending the remaining QP solves on confirming it. (Factor 2: an SQP
+                # speeds up near a solution, so an early rate underestimates its progress.)
+                rate = (history[-1] / history[-1 - w]) ** (1.0 / w)
+                needed = np.log(settings.constraint_tol / history[-1]) / np.log(rate)
+                if needed > 2 * (settings.max_iterations - iterations):
+                    return SQPResult(
+                        "infeasible",
+                        x,
+                        viol_max,
+                        iterations,
+                        solves,
+                        f"worst violation {viol_max:.3g} falling {1 - rate:.1%} per iteration: "
+                        f"would not reach {settings.constraint_tol:g} within the iteration "
+                        f"limit {settings.max_iterations}",
+                        timings,
+                    )
             if trust >= settings.trust_min and not crawling:
                 continue
         # Converged for this penalty (model predicts no progress, or the trust box collapsed).
