@@ -1,18 +1,21 @@
 """Benchmark: complete time-optimal plans per preset on the paper's three problems.
 
 For every preset (J-GOMP, GOMP-FIT unimodal / multimodal, GOMP-ST) and problem, one *cold* plan
-(first use of the preset: imports, QP compilation) and then ``--repeats`` warm plans (compiled QPs
-reused from the cache, as in the plan stage or a long-running planning service). Prints, per
+(first use of the preset: imports, compiling the QP structures no earlier row compiled) and then
+``--repeats`` warm plans (compiled QPs reused from the cache, as in the plan stage or a
+long-running planning service). Prints, per
 preset, median and 90th-percentile compute time per plan (warm), the cold time, QP solves per
 plan, time per QP solve, and where the time goes (QP solve, linearisation = constraint values and
-Jacobians incl. the network, compilation, other). Last stdout line: the JSON summary.
+Jacobians incl. the network, compilation, other). GOMP-ST runs once per ``--d-safe`` value: by
+default the headline 0.5 (with the trained network it barely binds on these problems) and 0.05,
+where the learned constraint binds and sets the motion time. Last stdout line: the JSON summary.
 
 Model files: GOMP-ST uses ``--model`` if given, else the trained ``data/models/h6/model.pt`` when
 it exists, else a synthetic shear network with the trained model's shape of input (h = 6; fails
 above 5 m/s² mean lateral specific force). The summary's ``gompst_model`` says which. GOMP-FIT uses
 ``data/models/analytic/analytic.json`` if present, else the datasheet model.
 
-    .venv/bin/python benchmarks/planner.py [--repeats 3] [--mass 1.5] [--d-safe 0.5]
+    .venv/bin/python benchmarks/planner.py [--repeats 3] [--mass 1.5] [--d-safe 0.5 0.05]
         [--presets gompst] [--scaled-estimate]
 """
 
@@ -74,7 +77,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--mass", type=float, default=1.5)
-    ap.add_argument("--d-safe", type=float, default=0.5)
+    ap.add_argument("--d-safe", type=float, nargs="+", default=[0.5, 0.05])
     ap.add_argument("--model", type=Path, default=None, help="GOMP-ST model file")
     ap.add_argument("--presets", nargs="*", default=list(PRESETS))
     ap.add_argument(
@@ -114,7 +117,12 @@ def main() -> None:
         "analytic_model": str(analytic) if analytic else "datasheet",
         "presets": {},
     }
-    for preset in args.presets:
+    runs = [
+        (f"gompst d_safe={d:g}" if preset == "gompst" else preset, preset, d)
+        for preset in args.presets
+        for d in (args.d_safe if preset == "gompst" else [None])
+    ]
+    for label, preset, d_safe in runs:
         rows = []
         cold_first = None
         for rep in range(args.repeats + 1):
@@ -124,7 +132,7 @@ def main() -> None:
                     preset,
                     mass_kg=args.mass,
                     model_path=models.get(preset),
-                    d_safe=args.d_safe if preset == "gompst" else None,
+                    d_safe=d_safe,
                 )
                 t0 = time.perf_counter()
                 res = plan(req, robot, params, cache=cache, settings=settings)
@@ -142,7 +150,7 @@ def main() -> None:
                 else:
                     rows.append(row)
                 print(
-                    f"{preset:20s} {name} rep {rep}: feasible={res.feasible} "
+                    f"{label:20s} {name} rep {rep}: feasible={res.feasible} "
                     f"T={res.motion_time_s} compute={wall:.3f}s QPs={res.qp_solves} "
                     f"tried={res.tried_horizons}",
                     file=sys.stderr,
@@ -153,7 +161,7 @@ def main() -> None:
         lin_s = sum(r["linearise_s"] for r in rows)
         comp_s = sum(r["compile_s"] for r in rows)
         total = float(times.sum())
-        summary["presets"][preset] = {
+        summary["presets"][label] = {
             "median_plan_s": float(np.median(times)),
             "p90_plan_s": float(np.percentile(times, 90)),
             "cold_first_plan_s": cold_first,
@@ -169,7 +177,7 @@ def main() -> None:
     summary["compiled_structures"] = len(cache)
     for preset, s in summary["presets"].items():
         print(
-            f"{preset:20s} median {s['median_plan_s']:.3f} s  p90 {s['p90_plan_s']:.3f} s  "
+            f"{preset:21s} median {s['median_plan_s']:.3f} s  p90 {s['p90_plan_s']:.3f} s  "
             f"cold {s['cold_first_plan_s']:.2f} s  QPs/plan {s['qp_solves_per_plan_median']:.0f}  "
             f"{s['time_per_qp_solve_ms']:.1f} ms/QP  qp {100 * s['share_qp']:.0f}% "
             f"lin {100 * s['share_linearise']:.0f}% other {100 * s['share_other']:.0f}%  "

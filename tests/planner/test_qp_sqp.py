@@ -8,6 +8,7 @@ import pytest
 from gompst.planner.horizon import interpolate_warm_start, ruckig_time_optimal, search_horizon
 from gompst.planner.plan import PlanRequest, plan
 from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure, TransportQP
+from gompst.planner.sqp import SQPSettings, default_trust_scale, hopeless_rate, run_sqp
 
 
 def _limits(robot, dt=0.024):
@@ -176,3 +177,100 @@ def test_warm_failure_just_below_the_answer_is_retried_cold():
     assert (39, False) in calls
     assert res.horizon < 40
     assert all(res.tried[h] == "feasible" for h in range(res.horizon, 41) if h in res.tried)
+
+
+def test_linear_violation_measures_the_linear_constraints(robot):
+    """``TransportQP.linear_violation`` is ~0 on a QP solution and grows with a perturbation of
+    the dynamics, of a bound and of the pinned tail (in the perturbed quantity's units)."""
+    qp = TransportQP(QPStructure(32, ()))
+    lim = _limits(robot)
+    q0 = robot.home_q.copy()
+    q1 = q0 + np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.6])
+    qp.set_problem(lim, q0, q1, horizon=28)
+    qp.set_iterate(np.zeros((32, 18)), np.full((32, 18), 1e3), 1.0, [])
+    x = qp.solve().x
+    assert qp.linear_violation(x) < 1e-7
+    bumped = x.copy()
+    bumped[10, 2] += 1e-3  # q_10 off the double integrator by 1 mrad
+    assert abs(qp.linear_violation(bumped) - 1e-3) < 1e-6
+    fast = x.copy()
+    fast[12, 6] = robot.qd_max[0] + 0.2  # velocity box exceeded by 0.2 rad/s (and dynamics)
+    assert qp.linear_violation(fast) >= 0.2 - 1e-9
+    tail = x.copy()
+    tail[30, 0] += 0.05  # the pinned tail moved
+    assert qp.linear_violation(tail) >= 0.05 - 1e-9
+
+
+def test_sqp_returns_a_feasible_warm_start_without_a_qp(robot):
+    """A warm start that satisfies every constraint is returned as it is, with no QP solve (the
+    projection would have moved it to the minimum-acceleration motion)."""
+    qp = TransportQP(QPStructure(32, ()))
+    lim = _limits(robot)
+    q0 = robot.home_q.copy()
+    qp.set_problem(lim, q0, q0 + 0.3, horizon=28)
+    qp.set_iterate(np.zeros((32, 18)), np.full((32, 18), 1e3), 1.0, [])
+    x = qp.solve().x
+    scale = default_trust_scale(robot.qd_max, robot.qdd_max)
+    res = run_sqp(qp, [], x, scale, SQPSettings())
+    assert res.feasible
+    assert res.qp_solves == 0
+    np.testing.assert_array_equal(res.x, x)
+    off = x.copy()
+    off[5, 0] += 1e-3  # not dynamically consistent: projected by one QP
+    res = run_sqp(qp, [], off, scale, SQPSettings())
+    assert res.feasible
+    assert res.qp_solves == 1
+
+
+def test_hopeless_rate_extrapolates_the_iteration_limit():
+    slow = [0.01 * 0.96**k for k in range(8)]  # −4 % per iteration: ~110 more to reach 1e-4
+    assert hopeless_rate(slow, 1e-4, iterations_left=17, window=5) == pytest.approx(0.96)
+    assert hopeless_rate(slow, 1e-4, iterations_left=60, window=5) is None  # 2 × 60 > 110
+    fast = [0.01 * 0.5**k for k in range(8)]  # halving: ~0 more needed
+    assert hopeless_rate(fast, 1e-4, iterations_left=5, window=5) is None
+    assert hopeless_rate(slow[:5], 1e-4, iterations_left=1, window=5) is None  # too short
+    rising = [0.01 * 1.1**k for k in range(8)]
+    assert hopeless_rate(rising, 1e-4, iterations_left=1, window=5) is None
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_search_with_warm_starts_from_failures_finds_the_answer(seed):
+    """``warm_from_failures`` changes only the warm starts: the randomised oracle's answer is
+    found, and each longer horizon of the growth phase starts from the last failure below."""
+    rng = np.random.default_rng(500 + seed)
+    linear = int(rng.integers(5, 60))
+    threshold = linear + int(rng.integers(0, 40))
+    h0 = int(rng.integers(1, 120))
+    warm_from = []
+
+    class Recording(_Oracle):
+        def __call__(self, h, warm_x, warm_h):
+            warm_from.append((h, warm_h))
+            return super().__call__(h, warm_x, warm_h)
+
+    oracle = Recording(threshold, linear)
+    res = search_horizon(oracle, h0, h_max=400, warm_from_failures=True)
+    assert res.horizon == threshold
+    first_success = next((i for i, h in enumerate(oracle.calls) if h >= threshold), None)
+    for i in range(1, first_success or 0):
+        h, warm_h = warm_from[i]
+        assert warm_h is not None
+        assert warm_h < h
+
+
+def test_retry_success_gallops_down_instead_of_bisecting_to_the_floor():
+    """After the cold failure just above the answer succeeds warm, the search steps down by 1, 2,
+    … from it rather than bisecting the whole range down to the floor."""
+    calls = []
+
+    def solve_at(h, warm_x, warm_h):
+        calls.append(h)
+        ok = h >= 40 or (h >= 35 and warm_x is not None)
+        status = "feasible" if ok else "infeasible"
+        return type("R", (), {"feasible": ok, "status": status, "x": np.zeros((1, 18))})()
+
+    res = search_horizon(solve_at, 38, h_max=200, h_floor=10)
+    assert res.horizon == 35
+    below = [h for h in calls if h < 35]
+    assert below
+    assert min(below) >= 31

@@ -7,19 +7,22 @@ Search strategy (counted in QP solves, reported by the planner):
    The discrete J-GOMP problem (piecewise-constant acceleration, jerk bounded between steps) has
    its optimum within about one step of ``T_r`` (measured: ``0 ≤ H·t_step − T_r < t_step``):
    ``H_0 = ⌈T_r / t_step⌉``.
-2. **Bracket.** Solve the SQP at ``H_0``. If feasible, gallop *down* by 1, 2, 4, … steps until a
-   horizon fails (for J-GOMP this takes one or two tries, and a too-short horizon is rejected by
-   the first QP, see ``sqp``; with a suction constraint ``H_0`` is the planner's time-scaled
-   estimate, an upper bound that may lie many steps above the answer). If infeasible, grow
-   until feasible: by one step while the first (projection) QP proves the linear constraints
-   alone infeasible (one QP solve each), else geometrically (``H ← ⌈H · growth⌉``); the last
-   failure and the first success bracket the answer.
+2. **Bracket.** Solve the SQP at the start horizon (``H_0``, or the planner's reference start
+   above it with a suction constraint, see ``plan``). If feasible, gallop *down* by 1, 2, 4, …
+   steps until a horizon fails (for J-GOMP this takes one or two tries, and a too-short horizon
+   is rejected by the first QP, see ``sqp``). If infeasible, grow until feasible: by one step
+   while the first (projection) QP proves the linear constraints alone infeasible (one QP solve
+   each), else geometrically (``H ← ⌈H · growth⌉``); the last failure and the first success
+   bracket the answer. With ``warm_from_failures`` each longer horizon starts from the last
+   failed iterate of a shorter one, slowed down (lower accelerations: usually near-feasible).
 3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
-   trajectory of the smallest feasible horizon found so far (before the first success: cold).
+   trajectory of the smallest feasible horizon found so far (before the first success: cold,
+   or from a failure as above).
 4. **Retry cold failures.** If the horizon just below the answer failed from a *cold* start
    (no feasible trajectory to interpolate yet — the SQP may have stalled in a local minimum, e.g.
    the arm threaded through an obstacle), it is solved once more warm-started from the feasible
-   solution above it; if it succeeds the search bisects down to the next failure below it.
+   solution above it; if it succeeds the search gallops on down from it (1, 2, 4, … steps) to
+   the next failure and bisects that bracket.
 
 Feasibility in ``H`` is assumed monotone (a motion that fits in ``H`` steps fits in ``H + 1``:
 waiting at the goal is allowed); the search returns the smallest horizon it *found* feasible.

@@ -27,7 +27,12 @@ jerk, dynamics, start/goal at rest in ``H`` steps) cannot be met, whatever the n
 the horizon is too short — detected in one QP solve.
 
 With ``stop_when_feasible`` (used by the horizon search, which only needs to know whether ``H``
-works) the SQP returns as soon as an accepted iterate satisfies every non-linear constraint.
+works) the SQP returns as soon as an accepted iterate satisfies every non-linear constraint —
+and without any QP when the warm start already satisfies every constraint, linear ones included.
+
+With ``extrapolate_limit`` a violation that falls too slowly to reach the tolerance within the
+iteration limit (:func:`hopeless_rate`) ends the horizon as infeasible at once: the verdict the
+limit would give, without the remaining QP solves.
 """
 
 from __future__ import annotations
@@ -44,7 +49,14 @@ from gompst.planner.qp import QDD, TransportQP
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SQPResult", "SQPSettings", "constraint_columns", "default_trust_scale", "run_sqp"]
+__all__ = [
+    "SQPResult",
+    "SQPSettings",
+    "constraint_columns",
+    "default_trust_scale",
+    "hopeless_rate",
+    "run_sqp",
+]
 
 
 @dataclass(frozen=True)
@@ -107,6 +119,25 @@ def constraint_columns(constraint: TrajectoryConstraint) -> tuple[int, ...]:
     when it declares one (e.g. collision: q only), else all 18."""
     cols = getattr(constraint, "jacobian_columns", None)
     return tuple(range(18)) if cols is None else tuple(int(c) for c in cols)
+
+
+def hopeless_rate(
+    history: Sequence[float], tol: float, iterations_left: int, window: int
+) -> float | None:
+    """The per-iteration factor by which the worst violation fell over the last ``window``
+    iterations of ``history`` if, continued geometrically, it would need more than twice the
+    ``iterations_left`` to fall to ``tol``; else None (still hopeful, or not falling).
+
+    Factor 2: an SQP speeds up near a solution, so an early rate underestimates its progress."""
+    if len(history) <= window or history[-1] <= tol:
+        return None
+    if history[-1 - window] <= 0.0:
+        return None
+    rate = (history[-1] / history[-1 - window]) ** (1.0 / window)
+    if not 0.0 < rate < 1.0:
+        return None  # not falling: the crawl / stall rules decide
+    needed = np.log(tol / history[-1]) / np.log(rate)
+    return float(rate) if needed > 2 * iterations_left else None
 
 
 def _split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -254,25 +285,23 @@ def run_sqp(
             history.append(viol_max)
             w = settings.stall_window
             crawling = len(history) > w and history[-1] > settings.stall_ratio * history[-1 - w]
-            if settings.extrapolate_limit and len(history) > w and not crawling:
-                # Decreasing, but at this geometric rate it would not reach the tolerance within
-                # twice the iterations left: the limit's verdict (infeasible) is known now,
-                # without spending the remaining QP solves on confirming it. (Factor 2: an SQP
-                # speeds up near a solution, so an early rate underestimates its progress.)
-                rate = (history[-1] / history[-1 - w]) ** (1.0 / w)
-                needed = np.log(settings.constraint_tol / history[-1]) / np.log(rate)
-                if needed > 2 * (settings.max_iterations - iterations):
-                    return SQPResult(
-                        "infeasible",
-                        x,
-                        viol_max,
-                        iterations,
-                        solves,
-                        f"worst violation {viol_max:.3g} falling {1 - rate:.1%} per iteration: "
-                        f"would not reach {settings.constraint_tol:g} within the iteration "
-                        f"limit {settings.max_iterations}",
-                        timings,
-                    )
+            rate = None
+            if settings.extrapolate_limit and not crawling:
+                rate = hopeless_rate(
+                    history, settings.constraint_tol, settings.max_iterations - iterations, w
+                )
+            if rate is not None:
+                return SQPResult(
+                    "infeasible",
+                    x,
+                    viol_max,
+                    iterations,
+                    solves,
+                    f"worst violation {viol_max:.3g} falling {1 - rate:.1%} per iteration: "
+                    f"would not reach {settings.constraint_tol:g} within the iteration "
+                    f"limit {settings.max_iterations}",
+                    timings,
+                )
             if trust >= settings.trust_min and not crawling:
                 continue
         # Converged for this penalty (model predicts no progress, or the trust box collapsed).
