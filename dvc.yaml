@@ -322,8 +322,13 @@ stages:
       - planner.max_motion_time_s
       - planner.horizon_growth
       - planner.capacity_block
-      - planner.suction_capacity_factor
+      - planner.reference_start
+      - planner.warm_from_failures
+      - planner.horizon_gallop
+      - planner.scaled_estimate
+      - planner.cold_retries
       - planner.solver
+      - planner.solver_options
       - planner.sqp
       - robot
       - gripper

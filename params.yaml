@@ -248,6 +248,11 @@ planner:
   max_motion_time_s: 6.0
   horizon_growth: 1.1
   capacity_block: 4
+  reference_start: true
+  warm_from_failures: true
+  horizon_gallop: true
+  scaled_estimate: false
+  cold_retries: 0
   solver: CLARABEL
   solver_options:
     iterative_refinement_enable: false
@@ -257,6 +262,7 @@ planner:
     penalty_initial: 100000.0
     penalty_max: 100000000.0
     constraint_tol: 0.0001
+    extrapolate_limit: true
 problem:
   names:
   - transport_0.8m

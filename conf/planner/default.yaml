@@ -7,6 +7,11 @@ pairs_per_waypoint: 3          # collision rows per waypoint: the nearest (body,
 max_motion_time_s: 6.0         # the horizon search gives up above this motion time
 horizon_growth: 1.1            # geometric growth of H while bracketing the smallest feasible H
 capacity_block: 4              # compiled QP of horizon H: N = smallest multiple of this >= H + 1
+reference_start: true          # suction presets: start from the J-GOMP motion at H_0 (docs/planner.md)
+warm_from_failures: true       # growing H: start from the last failed shorter horizon, slowed down
+horizon_gallop: true           # step down from a feasible H by 1, 2, 4, ... (else by 1)
+scaled_estimate: false         # opt-in start at the slowed-down J-GOMP estimate (docs/planner.md)
+cold_retries: 0                # retries of a warm failure just below the answer from cold
 solver: CLARABEL               # QP solver (OSQP measured unreliable here: docs/planner.md)
 solver_options:                # Clarabel settings for every QP (benchmarks/README.md)
   iterative_refinement_enable: false  # -35 % per solve; dynamics residuals stay ~1e-11
@@ -16,3 +21,4 @@ sqp:                           # trust region / l1 penalty (gompst.planner.sqp.S
   penalty_initial: 1.0e5
   penalty_max: 1.0e8
   constraint_tol: 1.0e-4       # accepted non-linear violation (m, m/s^2 or probability)
+  extrapolate_limit: true      # stop a horizon whose violation falls too slowly for the limit

@@ -23,6 +23,8 @@ def test_settings_from_committed_params(params):
         ({"horizon_growth": 1.0}, "planner.horizon_growth"),
         ({"solver": "OSQP"}, "planner.solver"),
         ({"sqp": {"trust_radius": 1.0}}, "planner.sqp.trust_radius"),
+        ({"capacity_blok": 4}, "planner.capacity_blok"),
+        ({"solver_options": [1, 2]}, "planner.solver_options"),
     ],
 )
 def test_bad_settings_name_the_key(planner, key):

@@ -137,7 +137,7 @@ class PlannerSettings:
         node = OmegaConf.select(cfg, "planner") if OmegaConf.is_config(cfg) else None
         planner = OmegaConf.to_container(node, resolve=True) if node is not None else {}
         values: dict[str, Any] = {}
-        for key, kind in (
+        keys = (
             ("t_step_s", float),
             ("collision_margin_m", float),
             ("pairs_per_waypoint", int),
@@ -151,7 +151,8 @@ class PlannerSettings:
             ("warm_from_failures", bool),
             ("reference_start", bool),
             ("solver", str),
-        ):
+        )
+        for key, kind in keys:
             if key in planner:
                 v = planner[key]
                 if kind is float and isinstance(v, int) and not isinstance(v, bool):
@@ -159,6 +160,11 @@ class PlannerSettings:
                 if not isinstance(v, kind) or (isinstance(v, bool) and kind is not bool):
                     raise ConfigError(f"config key 'planner.{key}' must be {kind.__name__}")
                 values[key] = v
+        # read by the experiment stages, not the planner itself
+        known = {key for key, _ in keys} | {"solver_options", "sqp", "d_safe", "h"}
+        for key in planner:
+            if key not in known:
+                raise ConfigError(f"config key 'planner.{key}' is not a planner setting")
         options = planner.get("solver_options", {}) or {}
         if not isinstance(options, dict):
             raise ConfigError("config key 'planner.solver_options' must be a mapping")

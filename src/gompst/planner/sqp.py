@@ -124,9 +124,10 @@ def constraint_columns(constraint: TrajectoryConstraint) -> tuple[int, ...]:
 def hopeless_rate(
     history: Sequence[float], tol: float, iterations_left: int, window: int
 ) -> float | None:
-    """The per-iteration factor by which the worst violation fell over the last ``window``
-    iterations of ``history`` if, continued geometrically, it would need more than twice the
-    ``iterations_left`` to fall to ``tol``; else None (still hopeful, or not falling).
+    """The per-step factor by which the worst violation fell over the last ``window`` steps of
+    ``history`` (one entry per accepted step) if, continued geometrically, it would need more
+    than twice the ``iterations_left`` to fall to ``tol``; else None (still hopeful, or not
+    falling).
 
     Factor 2: an SQP speeds up near a solution, so an early rate underestimates its progress."""
     if len(history) <= window or history[-1] <= tol:
@@ -241,6 +242,7 @@ def run_sqp(
     iterations = 0
     level_start_violation = viol_max
     history = [viol_max]  # worst violation after each iteration of the current penalty level
+    accepted = [viol_max]  # ... after each accepted step only (the rate of actual progress)
     if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
         return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)
 
@@ -276,6 +278,7 @@ def run_sqp(
             if ratio >= settings.accept_ratio:
                 x, values, merit = sol.x, new_values, new_merit
                 viol_max = _violation_max(values)
+                accepted.append(viol_max)
                 if ratio >= settings.grow_ratio:
                     trust = min(trust * settings.trust_grow, settings.trust_max)
                 if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
@@ -287,8 +290,10 @@ def run_sqp(
             crawling = len(history) > w and history[-1] > settings.stall_ratio * history[-1 - w]
             rate = None
             if settings.extrapolate_limit and not crawling:
+                # the rate of accepted steps: rejected ones only shrink the trust box, and a
+                # collapsing box leads to a higher penalty, not to the iteration limit
                 rate = hopeless_rate(
-                    history, settings.constraint_tol, settings.max_iterations - iterations, w
+                    accepted, settings.constraint_tol, settings.max_iterations - iterations, w
                 )
             if rate is not None:
                 return SQPResult(
@@ -324,6 +329,7 @@ def run_sqp(
         penalty *= settings.penalty_growth
         level_start_violation = viol_max
         history = [viol_max]
+        accepted = [viol_max]
         trust = max(trust, settings.trust_initial)
         merit = smooth(x) + penalty * _violation_sum(values)
     if viol_max <= settings.constraint_tol:
