@@ -263,6 +263,7 @@ planner:
     penalty_max: 100000000.0
     constraint_tol: 0.0001
     extrapolate_limit: true
+    extrapolate_factor: 2.0
 problem:
   names:
   - transport_0.8m

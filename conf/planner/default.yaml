@@ -22,3 +22,4 @@ sqp:                           # trust region / l1 penalty (gompst.planner.sqp.S
   penalty_max: 1.0e8
   constraint_tol: 1.0e-4       # accepted non-linear violation (m, m/s^2 or probability)
   extrapolate_limit: true      # stop a horizon whose violation falls too slowly for the limit
+  extrapolate_factor: 2.0      # ... i.e. would need more than this x the iterations left

@@ -87,6 +87,7 @@ class SQPSettings:
     stall_ratio: float = 0.95
     stall_window: int = 5
     extrapolate_limit: bool = True
+    extrapolate_factor: float = 2.0
     stop_when_feasible: bool = True
 
 
@@ -122,14 +123,15 @@ def constraint_columns(constraint: TrajectoryConstraint) -> tuple[int, ...]:
 
 
 def hopeless_rate(
-    history: Sequence[float], tol: float, iterations_left: int, window: int
+    history: Sequence[float], tol: float, iterations_left: int, window: int, factor: float = 2.0
 ) -> float | None:
     """The per-step factor by which the worst violation fell over the last ``window`` steps of
     ``history`` (one entry per accepted step) if, continued geometrically, it would need more
-    than twice the ``iterations_left`` to fall to ``tol``; else None (still hopeful, or not
+    than ``factor`` × ``iterations_left`` to fall to ``tol``; else None (still hopeful, or not
     falling).
 
-    Factor 2: an SQP speeds up near a solution, so an early rate underestimates its progress."""
+    ``factor`` > 1: an SQP speeds up near a solution, so an early rate underestimates its
+    progress."""
     if len(history) <= window or history[-1] <= tol:
         return None
     if history[-1 - window] <= 0.0:
@@ -138,7 +140,7 @@ def hopeless_rate(
     if not 0.0 < rate < 1.0:
         return None  # not falling: the crawl / stall rules decide
     needed = np.log(tol / history[-1]) / np.log(rate)
-    return float(rate) if needed > 2 * iterations_left else None
+    return float(rate) if needed > factor * iterations_left else None
 
 
 def _split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -293,7 +295,11 @@ def run_sqp(
                 # the rate of accepted steps: rejected ones only shrink the trust box, and a
                 # collapsing box leads to a higher penalty, not to the iteration limit
                 rate = hopeless_rate(
-                    accepted, settings.constraint_tol, settings.max_iterations - iterations, w
+                    accepted,
+                    settings.constraint_tol,
+                    settings.max_iterations - iterations,
+                    w,
+                    settings.extrapolate_factor,
                 )
             if rate is not None:
                 return SQPResult(
