@@ -114,8 +114,8 @@ class PlannerSettings:
     collision_margin_m: float = 0.01
     pairs_per_waypoint: int = 3
     max_motion_time_s: float = 6.0
-    horizon_growth: float = 1.2
-    capacity_block: int = 8
+    horizon_growth: float = 1.1
+    capacity_block: int = 4
     scaled_estimate: bool = False
     horizon_gallop: bool = True
     cold_retries: int = 0
@@ -124,7 +124,7 @@ class PlannerSettings:
     reference_start: bool = True
     solver: str = "CLARABEL"
     #: Clarabel settings applied to every QP solve (``planner.solver_options``)
-    solver_options: dict = field(default_factory=dict)
+    solver_options: dict = field(default_factory=lambda: {"iterative_refinement_enable": False})
     sqp: SQPSettings = field(default_factory=SQPSettings)
 
     @classmethod
@@ -165,10 +165,11 @@ class PlannerSettings:
         for key in planner:
             if key not in known:
                 raise ConfigError(f"config key 'planner.{key}' is not a planner setting")
-        options = planner.get("solver_options", {}) or {}
-        if not isinstance(options, dict):
-            raise ConfigError("config key 'planner.solver_options' must be a mapping")
-        values["solver_options"] = dict(options)
+        if "solver_options" in planner:
+            options = planner["solver_options"] or {}
+            if not isinstance(options, dict):
+                raise ConfigError("config key 'planner.solver_options' must be a mapping")
+            values["solver_options"] = dict(options)
         sqp_cfg = planner.get("sqp", {}) or {}
         sqp_fields = SQPSettings.__dataclass_fields__
         for key in sqp_cfg:
@@ -606,16 +607,17 @@ def plan(
         # spending a full suction SQP on H_0 first (docs/planner.md).
         # If the collision-only SQP cannot clear the obstacles from a cold start at H_0 (it
         # can stall with the arm through a box), a longer horizon usually can.
+        def grown(h: int) -> int:
+            return min(h_max, max(h + 1, math.ceil(settings.horizon_growth * h)))
+
         h_ref = h0
         for _ in range(3):
             ref = jgomp_reference(h_ref)
             if ref is not None:
-                h_start = h_ref
-                if not suction_ok(ref, h_ref):
-                    h_start = min(h_max, max(h_ref + 1, math.ceil(settings.horizon_growth * h_ref)))
+                h_start = h_ref if suction_ok(ref, h_ref) else grown(h_ref)
                 state["seed"] = (ref, h_ref, h_start)
                 break
-            h_ref = min(h_max, max(h_ref + 1, math.ceil(settings.horizon_growth * h_ref)))
+            h_ref = grown(h_ref)
     if suction_checks and settings.scaled_estimate:
         # Constrained presets: start the search where the J-GOMP motion, uniformly slowed down,
         # first satisfies the suction rows (an upper estimate of the answer, usually feasible at
