@@ -41,7 +41,7 @@ def shear_network(h: int, threshold_m_s2: float = SHEAR_THRESHOLD_M_S2) -> Sucti
     return net
 
 
-def shear_probability(
+def shear_probability_closed_form(
     s_window: np.ndarray, threshold_m_s2: float = SHEAR_THRESHOLD_M_S2
 ) -> np.ndarray:
     """Closed form of the synthetic model for windows (..., h, 3) (ELU pairs → smooth |u|)."""
@@ -98,6 +98,14 @@ def loose_shear_model_path(tmp_path_factory):
     path = tmp_path_factory.mktemp("models_loose") / "h6" / "model.pt"
     write_shear_model(path, h=6, t_step_s=0.024, threshold_m_s2=12.0)
     return path
+
+
+@pytest.fixture(scope="session")
+def shear_probability():
+    """:func:`shear_probability_closed_form`: the synthetic model's g for windows (..., h, 3).
+    A fixture rather than an import: ``from conftest import`` picks whichever directory's
+    conftest module was imported first when several test directories run together."""
+    return shear_probability_closed_form
 
 
 @pytest.fixture(scope="session")

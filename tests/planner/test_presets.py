@@ -13,7 +13,6 @@ import json
 
 import numpy as np
 import pytest
-from conftest import shear_probability
 
 from gompst.config import REPO_ROOT
 from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
@@ -79,7 +78,7 @@ def test_gompfit_multimodal_holds_at_every_waypoint(robot, params, qp_cache, ana
     assert np.all(np.linalg.norm(s, axis=1) <= limit + TOL)
 
 
-def test_gompst_holds_at_every_waypoint(robot, params, qp_cache, shear5_path):
+def test_gompst_holds_at_every_waypoint(robot, params, qp_cache, shear5_path, shear_probability):
     res = _plan(robot, params, qp_cache, _problem("transport_1.0m"), "gompst", shear5_path, 0.3)
     t = res.trajectory
     s = specific_force(robot, t.q, t.qd, t.qdd)
