@@ -439,16 +439,22 @@ def plan(
         stats["linearise_s"] += res.timings.get("linearise_s", 0.0)
         stats["qp_s"] += res.timings.get("qp_s", 0.0)
 
-    def jgomp_reference(horizon: int) -> np.ndarray | None:
-        """(n, 18) the J-GOMP trajectory (limits + collision, no suction rows) at ``horizon``,
-        or None if the linear QP or the collision SQP fails there."""
-        n = capacity_for(horizon)
+    def solve_linear(horizon: int, n: int):
+        """The group-free QP (J-GOMP in free space: limits, jerk, dynamics, rest to rest) at
+        ``horizon`` in the ``n``-waypoint problem, counted in the plan's statistics."""
         lin = get_qp(QPStructure(n, (), settings.solver))
         lin.set_problem(limits, start_q, goal_q, horizon)
         lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
         sol = lin.solve()
         stats["qp_solves"] += 1
         stats["qp_s"] += sol.solve_time_s
+        return sol
+
+    def jgomp_reference(horizon: int) -> np.ndarray | None:
+        """(n, 18) the J-GOMP trajectory (limits + collision, no suction rows) at ``horizon``,
+        or None if the linear QP or the collision SQP fails there."""
+        n = capacity_for(horizon)
+        sol = solve_linear(horizon, n)
         if not sol.ok:
             return None
         linear_ok["min"] = min(linear_ok["min"], horizon)
@@ -470,13 +476,7 @@ def plan(
         slow-down); None if even ``h_max`` fails."""
 
         def ok(h: int) -> bool:
-            xs = interpolate_warm_start(ref, h_ref, h, h + 1)
-            q, qd, qdd = (np.ascontiguousarray(xs[:, k : k + 6]) for k in (0, 6, 12))
-            for c in suction_checks:
-                cv = c.values(q, qd, qdd)
-                if np.any(cv.value - cv.upper > 0.0):
-                    return False
-            return True
+            return suction_ok(interpolate_warm_start(ref, h_ref, h, h + 1), h)
 
         if ok(h_ref):
             return h_ref
@@ -497,6 +497,8 @@ def plan(
         return hi
 
     def suction_ok(x: np.ndarray, horizon: int) -> bool:
+        """Whether waypoints ``0..horizon`` of ``x`` (≥ horizon + 1, 18) satisfy every suction
+        row (evaluation only, no QP)."""
         q, qd, qdd = (np.ascontiguousarray(x[: horizon + 1, k : k + 6]) for k in (0, 6, 12))
         for c in suction_checks:
             cv = c.values(q, qd, qdd)
@@ -508,14 +510,9 @@ def plan(
         """Smallest ``H`` in ``(lo, hi]`` whose minimum-acceleration motion (the linear QP alone,
         no obstacles) satisfies the suction rows, by bisection (``hi`` if none below it)."""
         n = capacity_for(hi)
-        lin = get_qp(QPStructure(n, (), settings.solver))
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            lin.set_problem(limits, start_q, goal_q, mid)
-            lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
-            sol = lin.solve()
-            stats["qp_solves"] += 1
-            stats["qp_s"] += sol.solve_time_s
+            sol = solve_linear(mid, n)
             if sol.ok and suction_ok(sol.x, mid):
                 hi = mid
             else:
@@ -534,12 +531,7 @@ def plan(
             # The linear part alone (J-GOMP in free space) in the cheaper group-free QP: proves a
             # too-short horizon infeasible in one small solve, and gives a cold start a
             # dynamically consistent, minimum-acceleration initial trajectory.
-            lin = get_qp(QPStructure(n, (), settings.solver))
-            lin.set_problem(limits, start_q, goal_q, horizon)
-            lin.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e4), 0.0, [])
-            sol = lin.solve()
-            stats["qp_solves"] += 1
-            stats["qp_s"] += sol.solve_time_s
+            sol = solve_linear(horizon, n)
             if not sol.ok:
                 status = "linear_infeasible" if "infeasible" in sol.status else "qp_failure"
                 log.info("H=%d: %s (linear QP: %s)", horizon, status, sol.status)
@@ -554,10 +546,7 @@ def plan(
             cqp = get_qp(QPStructure(n, (qp.structure.groups[0],), settings.solver))
             cqp.set_problem(limits, start_q, goal_q, horizon)
             pre = run_sqp(cqp, [collision], x0, trust_scale, settings.sqp)
-            stats["iterations"] += pre.iterations
-            stats["qp_solves"] += pre.qp_solves
-            stats["linearise_s"] += pre.timings.get("linearise_s", 0.0)
-            stats["qp_s"] += pre.timings.get("qp_s", 0.0)
+            add_stats(pre)
             if pre.feasible:
                 x0 = pre.x
         qp.set_problem(limits, start_q, goal_q, horizon)
@@ -584,10 +573,7 @@ def plan(
             for key, value in res.timings.items():
                 retry.timings[key] = retry.timings.get(key, 0.0) + value
             res = retry
-        stats["iterations"] += res.iterations
-        stats["qp_solves"] += res.qp_solves
-        stats["linearise_s"] += res.timings.get("linearise_s", 0.0)
-        stats["qp_s"] += res.timings.get("qp_s", 0.0)
+        add_stats(res)
         log.info("H=%d: %s (%d QPs) %s", horizon, res.status, res.qp_solves, res.reason)
         if res.feasible:
             state["seed"] = None  # the reference only stands in for a missing feasible solution
