@@ -262,8 +262,14 @@ planner:
     penalty_initial: 100000.0
     penalty_max: 100000000.0
     constraint_tol: 0.0001
+    group_margins:
+      learned_suction: 0.03
     extrapolate_limit: true
     extrapolate_factor: 2.0
+    extrapolate_window: 3
+    backtrack_steps:
+    - 0.5
+    - 0.25
 problem:
   names:
   - transport_0.8m

@@ -20,6 +20,10 @@ sqp:                           # trust region / l1 penalty (gompst.planner.sqp.S
   trust_initial: 0.3           # trust box in units of (1 rad, qd_max, qdd_max)
   penalty_initial: 1.0e5
   penalty_max: 1.0e8
-  constraint_tol: 1.0e-4       # accepted non-linear violation (m, m/s^2 or probability)
+  constraint_tol: 1.0e-4       # accepted non-linear violation (m, m/s^2 or logit)
+  group_margins:               # the QP aims this far inside a group's bound (row units; else 1e-3)
+    learned_suction: 0.03      # logit: odds x 0.97 (0.1 saved more QPs, lengthened grid answers)
   extrapolate_limit: true      # stop a horizon whose violation falls too slowly for the limit
   extrapolate_factor: 2.0      # ... i.e. would need more than this x the iterations left
+  extrapolate_window: 3        # ... judged over this many accepted steps
+  backtrack_steps: [0.5, 0.25] # fractions of a rejected step tried before the trust box shrinks

@@ -7,7 +7,13 @@ the QP of :mod:`gompst.planner.qp` inside the trust box ``|X − X̄| ≤ Δ · 
 violations):
 
 - ratio ≥ ``accept_ratio`` → accept; ratio ≥ ``grow_ratio`` → Δ ← min(Δ·grow, Δ_max);
-- otherwise reject and Δ ← Δ·shrink;
+- otherwise backtrack along the step (``backtrack_steps``, α = ½, ¼): the first point
+  ``X̄ + α (X − X̄)`` whose actual decrease is ≥ ``accept_ratio`` × α × predicted (the model
+  merit is convex along the step, so α × predicted bounds its decrease there from below) is
+  accepted and Δ ← α·Δ — the QP step costs far more than the one or two constraint evaluations
+  this takes, and the network's linearisation through the specific force is often good only for
+  part of a step (on the binding benchmark this removed a quarter of the QP solves, same motion
+  times); if no fraction passes, reject and Δ ← Δ·shrink;
 - when the predicted decrease is negligible, Δ < Δ_min, or the worst violation is *crawling*
   (not below ``stall_ratio`` × its value ``stall_window`` iterations ago; the non-smooth
   collision distances make a collapsed trust region creep for many iterations): if the
@@ -16,9 +22,13 @@ violations):
   drop below ``stall_ratio`` × its value at the start of this penalty level (a local minimum of
   the violation, e.g. an arm threaded through a box): then the horizon is declared infeasible.
 
-The QP aims at ``upper − linearisation_margin`` (the bound tightened by a small margin, in the
-row's units: 1 mm, 1e-3 probability, 1e-3 m/s²), so a step lands inside the true bound instead of
-creeping towards it over many iterations; the model merit counts only the slack beyond that margin.
+The QP aims at ``upper − margin`` (the bound tightened by a small margin in the row's units:
+``linearisation_margin`` = 1e-3, i.e. 1 mm or 1e-3 m/s², unless ``group_margins`` names the
+group: the learned rows are logits and use 0.03, odds × 0.97), so a step lands inside the true
+bound instead of creeping towards it over many iterations; the model merit counts only the slack
+beyond that margin. Larger learned margins (0.1) saved more QPs on the paper problems but made
+6 of the 44 suction-grid answers 1–8 steps longer: aiming far inside a thin feasible set
+misleads the steps (docs/planner.md).
 
 Iteration 0 is a projection: a QP with an (effectively) unbounded trust box from the warm start,
 which need not satisfy the dynamics (retried with a smaller box, ``projection_trust_retry``, if
@@ -31,8 +41,9 @@ works) the SQP returns as soon as an accepted iterate satisfies every non-linear
 and without any QP when the warm start already satisfies every constraint, linear ones included.
 
 With ``extrapolate_limit`` a violation that falls too slowly to reach the tolerance within the
-iteration limit (:func:`hopeless_rate`) ends the horizon as infeasible at once: the verdict the
-limit would give, without the remaining QP solves.
+iteration limit (:func:`hopeless_rate`, over the last ``extrapolate_window`` accepted steps) ends
+the horizon as infeasible at once: the verdict the limit would give, without the remaining QP
+solves.
 """
 
 from __future__ import annotations
@@ -64,7 +75,10 @@ class SQPSettings:
     """Trust-region / penalty parameters. Trust sizes are multiples of ``trust_scale`` (18,).
 
     ``cold_max_iterations`` caps a solve that starts without a feasible neighbouring horizon
-    (the horizon search retries such a failure warm-started, see ``horizon``)."""
+    (the horizon search retries such a failure warm-started, see ``horizon``).
+    ``group_margins`` maps a constraint name to its own ``linearisation_margin`` (row units);
+    ``extrapolate_window`` is the window of :func:`hopeless_rate` (0: ``stall_window``);
+    ``backtrack_steps`` the fractions of a rejected step tried before the trust box shrinks."""
 
     max_iterations: int = 25
     cold_max_iterations: int = 8
@@ -81,6 +95,7 @@ class SQPSettings:
     constraint_tol: float = 1e-4
     linear_tol: float = 1e-7
     linearisation_margin: float = 1e-3
+    group_margins: dict = field(default_factory=lambda: {"learned_suction": 0.03})
     improvement_tol: float = 1e-5
     projection_trust: float = 1e3
     projection_trust_retry: float = 10.0
@@ -88,7 +103,18 @@ class SQPSettings:
     stall_window: int = 5
     extrapolate_limit: bool = True
     extrapolate_factor: float = 2.0
+    extrapolate_window: int = 3
     stop_when_feasible: bool = True
+    backtrack_steps: tuple[float, ...] = (0.5, 0.25)
+
+    def __post_init__(self) -> None:
+        for name, margin in self.group_margins.items():
+            if not 0.0 <= float(margin) < 1.0:
+                raise ValueError(f"group_margins['{name}'] must be in [0, 1), got {margin}")
+        if any(not 0.0 < a < 1.0 for a in self.backtrack_steps):
+            raise ValueError(f"backtrack_steps must lie in (0, 1), got {self.backtrack_steps}")
+        if self.extrapolate_window < 0:
+            raise ValueError(f"extrapolate_window must be >= 0, got {self.extrapolate_window}")
 
 
 def default_trust_scale(qd_max: np.ndarray, qdd_max: np.ndarray) -> np.ndarray:
@@ -188,13 +214,15 @@ def run_sqp(
     weight = float(qp.weight.value)
     scale = np.broadcast_to(trust_scale, (n, 18))
     timings = {"linearise_s": 0.0, "qp_s": 0.0}
-    margin = settings.linearisation_margin
+    margins = [
+        float(settings.group_margins.get(name, settings.linearisation_margin)) for name in names
+    ]
     solves = 0
 
     def linearisation(values: Sequence[ConstraintValue]):
         return [
-            (v.value - v.upper + margin, v.jacobian[:, :, c], None)
-            for v, c in zip(values, cols, strict=True)
+            (v.value - v.upper + m, v.jacobian[:, :, c], None)
+            for v, c, m in zip(values, cols, margins, strict=True)
         ]
 
     def smooth(x: np.ndarray) -> float:
@@ -213,6 +241,20 @@ def run_sqp(
         solves += 1
         timings["qp_s"] += sol.solve_time_s
         return sol
+
+    def backtrack(x_ref: np.ndarray, x_step: np.ndarray, merit_ref: float, predicted: float):
+        """Points part-way along a rejected step, ``x_ref + α (x_step − x_ref)`` for α in
+        ``settings.backtrack_steps``: the first whose actual merit decrease is at least
+        ``accept_ratio`` × α × the QP's predicted decrease (the model merit is convex in α, so
+        α × predicted is a lower bound of its decrease there). Both ends satisfy the linear
+        constraints, so every such point does. Returns (x, values, merit, α) or Nones."""
+        for alpha in settings.backtrack_steps:
+            x_try = x_ref + alpha * (x_step - x_ref)
+            vals = eval_timed(x_try)
+            merit_try = smooth(x_try) + penalty * _violation_sum(vals)
+            if merit_ref - merit_try >= settings.accept_ratio * alpha * predicted:
+                return x_try, vals, merit_try, alpha
+        return None, None, None, None
 
     # Iteration 0: projection onto the linear constraints (+ linearised rows, penalised).
     penalty = settings.penalty_initial
@@ -260,7 +302,10 @@ def run_sqp(
                 )
             continue
         # linearised violation of the true bound: the slack beyond the tightening margin
-        lin_viol = sum(float(np.sum(np.maximum(sl - margin, 0.0))) for sl in sol.slack)
+        lin_viol = sum(
+            float(np.sum(np.maximum(sl - m, 0.0)))
+            for sl, m in zip(sol.slack, margins, strict=True)
+        )
         model_merit = smooth(sol.x) + penalty * lin_viol
         predicted = merit - model_merit
         log.debug(
@@ -277,8 +322,14 @@ def run_sqp(
             new_values = eval_timed(sol.x)
             new_merit = smooth(sol.x) + penalty * _violation_sum(new_values)
             ratio = (merit - new_merit) / predicted
-            if ratio >= settings.accept_ratio:
-                x, values, merit = sol.x, new_values, new_merit
+            step_x = sol.x
+            if ratio < settings.accept_ratio:
+                step_x, new_values, new_merit, alpha = backtrack(x, sol.x, merit, predicted)
+                if step_x is not None:
+                    ratio = settings.accept_ratio  # accepted part-way: keep the smaller box
+                    trust *= alpha
+            if step_x is not None:
+                x, values, merit = step_x, new_values, new_merit
                 viol_max = _violation_max(values)
                 accepted.append(viol_max)
                 if ratio >= settings.grow_ratio:
@@ -298,7 +349,7 @@ def run_sqp(
                     accepted,
                     settings.constraint_tol,
                     settings.max_iterations - iterations,
-                    w,
+                    settings.extrapolate_window or w,
                     settings.extrapolate_factor,
                 )
             if rate is not None:

@@ -1,0 +1,82 @@
+"""The SQP's step rules on the learned constraint: backtracking along a rejected step and the
+per-group linearisation margin (``gompst.planner.sqp``), on the paper's problems with the
+synthetic shear network of ``conftest`` (a known closed form, checked independently)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gompst.config import REPO_ROOT
+from gompst.experiments.problems import load_problem
+from gompst.planner.plan import PlannerSettings, PlanRequest, plan
+from gompst.planner.sqp import SQPSettings
+from gompst.robot.specific_force import specific_force
+
+PROBLEMS = ("transport_0.8m", "transport_0.9m", "transport_1.0m")
+SHEAR = 5.0  # m/s², threshold of the test network
+D_SAFE = 0.05  # binding on every paper problem
+
+
+@pytest.fixture(scope="module")
+def shear_path(tmp_path_factory, shear_model_writer):
+    path = tmp_path_factory.mktemp("shear_steps") / "h6" / "model.pt"
+    shear_model_writer(path, h=6, t_step_s=0.024, threshold_m_s2=SHEAR)
+    return path
+
+
+def _plans(robot, params, cache, model, **sqp_changes):
+    base = PlannerSettings.from_config(params)
+    settings = dataclasses.replace(base, sqp=dataclasses.replace(base.sqp, **sqp_changes))
+    out = []
+    for name in PROBLEMS:
+        problem = load_problem(REPO_ROOT / "conf" / "problem" / "files" / f"{name}.yaml")
+        req = PlanRequest(problem, "gompst", mass_kg=1.5, model_path=model, d_safe=D_SAFE)
+        out.append(plan(req, robot, params, cache=cache, settings=settings))
+    return out
+
+
+def _worst_probability(robot, res, shear_probability):
+    t = res.trajectory
+    s = specific_force(robot, t.q, t.qd, t.qdd)
+    idx = np.maximum(np.arange(len(s))[:, None] - 5 + np.arange(6)[None, :], 0)
+    return float(shear_probability(s[idx], SHEAR).max())
+
+
+def test_backtracking_saves_qp_solves_without_slowing_the_motion(
+    robot, params, qp_cache, shear_path, shear_probability
+):
+    with_bt = _plans(robot, params, qp_cache, shear_path)
+    without = _plans(robot, params, qp_cache, shear_path, backtrack_steps=())
+    for a, b in zip(with_bt, without, strict=True):
+        assert a.feasible and b.feasible, (a.reason, b.reason)
+        assert _worst_probability(robot, a, shear_probability) <= D_SAFE + 1e-3
+        assert a.motion_time_s <= b.motion_time_s + 1e-9
+    solves = [sum(r.qp_solves for r in rs) for rs in (with_bt, without)]
+    assert solves[0] < solves[1], solves
+
+
+def test_group_margin_is_per_constraint_and_keeps_the_bound(
+    robot, params, qp_cache, shear_path, shear_probability
+):
+    """A margin named for the learned rows changes their steps only; any margin still gives
+    trajectories within the true bound (the margin aims the QP, the check uses the bound)."""
+    for margins in ({}, {"learned_suction": 0.1}, {"collision": 0.005}):
+        for res in _plans(robot, params, qp_cache, shear_path, group_margins=margins):
+            assert res.feasible, res.reason
+            assert _worst_probability(robot, res, shear_probability) <= D_SAFE + 1e-3
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"group_margins": {"learned_suction": -0.1}}, "group_margins"),
+        ({"backtrack_steps": (0.5, 1.0)}, "backtrack_steps"),
+        ({"extrapolate_window": -1}, "extrapolate_window"),
+    ],
+)
+def test_sqp_settings_reject_bad_step_rules(change, message):
+    with pytest.raises(ValueError, match=message):
+        SQPSettings(**change)
