@@ -51,7 +51,8 @@ def test_backtracking_saves_qp_solves_without_slowing_the_motion(
     with_bt = _plans(robot, params, qp_cache, shear_path)
     without = _plans(robot, params, qp_cache, shear_path, backtrack_steps=())
     for a, b in zip(with_bt, without, strict=True):
-        assert a.feasible and b.feasible, (a.reason, b.reason)
+        assert a.feasible, a.reason
+        assert b.feasible, b.reason
         assert _worst_probability(robot, a, shear_probability) <= D_SAFE + 1e-3
         assert a.motion_time_s <= b.motion_time_s + 1e-9
     solves = [sum(r.qp_solves for r in rs) for rs in (with_bt, without)]
@@ -70,7 +71,7 @@ def test_group_margin_is_per_constraint_and_keeps_the_bound(
 
 
 @pytest.mark.parametrize(
-    "change, message",
+    ("change", "message"),
     [
         ({"group_margins": {"learned_suction": -0.1}}, "group_margins"),
         ({"backtrack_steps": (0.5, 1.0)}, "backtrack_steps"),

@@ -303,8 +303,7 @@ def run_sqp(
             continue
         # linearised violation of the true bound: the slack beyond the tightening margin
         lin_viol = sum(
-            float(np.sum(np.maximum(sl - m, 0.0)))
-            for sl, m in zip(sol.slack, margins, strict=True)
+            float(np.sum(np.maximum(sl - m, 0.0))) for sl, m in zip(sol.slack, margins, strict=True)
         )
         model_merit = smooth(sol.x) + penalty * lin_viol
         predicted = merit - model_merit
