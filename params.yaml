@@ -256,6 +256,8 @@ planner:
   solver: CLARABEL
   solver_options:
     iterative_refinement_enable: false
+    tol_gap_abs: 1.0e-06
+    tol_gap_rel: 1.0e-06
   sqp:
     max_iterations: 25
     trust_initial: 0.3

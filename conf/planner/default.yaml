@@ -15,6 +15,8 @@ cold_retries: 0                # retries of a warm failure just below the answer
 solver: CLARABEL               # QP solver (OSQP measured unreliable here: docs/planner.md)
 solver_options:                # Clarabel settings for every QP (benchmarks/README.md)
   iterative_refinement_enable: false  # -35 % per solve; dynamics residuals stay ~1e-11
+  tol_gap_abs: 1.0e-6          # (default 1e-8) 15 -> 13.6 interior-point iterations per QP;
+  tol_gap_rel: 1.0e-6          # feasibility tolerances stay at 1e-8 (benchmarks/README.md)
 sqp:                           # trust region / l1 penalty (gompst.planner.sqp.SQPSettings)
   max_iterations: 25
   trust_initial: 0.3           # trust box in units of (1 rad, qd_max, qdd_max)

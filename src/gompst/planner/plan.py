@@ -124,7 +124,13 @@ class PlannerSettings:
     reference_start: bool = True
     solver: str = "CLARABEL"
     #: Clarabel settings applied to every QP solve (``planner.solver_options``)
-    solver_options: dict = field(default_factory=lambda: {"iterative_refinement_enable": False})
+    solver_options: dict = field(
+        default_factory=lambda: {
+            "iterative_refinement_enable": False,
+            "tol_gap_abs": 1e-6,
+            "tol_gap_rel": 1e-6,
+        }
+    )
     sqp: SQPSettings = field(default_factory=SQPSettings)
 
     @classmethod

@@ -253,6 +253,12 @@ class CollisionModel:
     broad_phase_m: float
     _obstacle_geoms: tuple = field(repr=False, compare=False, default=())
     _obstacle_tfs: tuple = field(repr=False, compare=False, default=())
+    # Per-query constants, stacked once in ``build`` so a query is a few array operations:
+    # per body the joint, placement and bounding sphere; per pair the obstacle frame and a
+    # coal distance functor (cheaper per call than coal.distance for a fixed pair of shapes).
+    _body_arrays: tuple = field(repr=False, compare=False, default=())
+    _pair_arrays: tuple = field(repr=False, compare=False, default=())
+    _pair_distance: tuple = field(repr=False, compare=False, default=())
 
     @classmethod
     def build(
@@ -301,6 +307,22 @@ class CollisionModel:
                 pair_names.append(name)
         geoms = tuple(coal.Box(*o.size) for o in obstacles)
         tfs = tuple(coal.Transform3s(o.rotation, o.center.copy()) for o in obstacles)
+        body_arrays = (
+            np.array([b.joint_id for b in bodies], dtype=int),
+            np.array([b.placement.rotation for b in bodies]).reshape(-1, 3, 3),
+            np.array([b.placement.translation for b in bodies]).reshape(-1, 3),
+            np.array([b.sphere_center for b in bodies]).reshape(-1, 3),
+            np.array([b.sphere_radius for b in bodies], dtype=float),
+        )
+        pair_arrays = (
+            np.array([obstacles[o].center for o in pair_obs]).reshape(-1, 3),
+            np.array([obstacles[o].rotation for o in pair_obs]).reshape(-1, 3, 3),
+            np.array([obstacles[o].size / 2.0 for o in pair_obs]).reshape(-1, 3),
+        )
+        pair_distance = tuple(
+            coal.ComputeDistance(bodies[b].geometry, geoms[o])
+            for b, o in zip(pair_body, pair_obs, strict=True)
+        )
         return cls(
             robot=robot,
             obstacles=obstacles,
@@ -312,6 +334,9 @@ class CollisionModel:
             broad_phase_m=float(broad_phase_m),
             _obstacle_geoms=geoms,
             _obstacle_tfs=tfs,
+            _body_arrays=body_arrays,
+            _pair_arrays=pair_arrays,
+            _pair_distance=pair_distance,
         )
 
     @property
@@ -382,47 +407,35 @@ class CollisionModel:
         rot_j = homog[:, :, :3, :3]
         pos_j = homog[:, :, :3, 3]
         # World poses of all bodies: (N, B, 3, 3), (N, B, 3).
-        b_joint = np.array([b.joint_id for b in self.bodies])
-        b_rot = np.array([b.placement.rotation for b in self.bodies])
-        b_pos = np.array([b.placement.translation for b in self.bodies])
+        b_joint, b_rot, b_pos, sph_c, sph_r = self._body_arrays
         rj = rot_j[:, b_joint]
         w_rot = rj @ b_rot
         w_pos = np.einsum("nbij,bj->nbi", rj, b_pos) + pos_j[:, b_joint]
-        sph_c = np.array([b.sphere_center for b in self.bodies])
-        sph_r = np.array([b.sphere_radius for b in self.bodies])
         centres = np.einsum("nbij,bj->nbi", w_rot, sph_c) + w_pos  # (N, B, 3)
 
-        pb, po = self.pair_body, self.pair_obstacle
-        npairs = pb.size
-        dist = np.empty((n, npairs))
-        normal = np.zeros((n, npairs, 3))
-        witness = np.zeros((n, npairs, 3))
-        # Broad phase: sphere-box lower bound per pair.
-        for pi in range(npairs):
-            obs = self.obstacles[po[pi]]
-            c = centres[:, pb[pi]]
-            local = (c - obs.center) @ obs.rotation
-            half = obs.size / 2.0
-            clamped = np.clip(local, -half, half)
-            closest = clamped @ obs.rotation.T + obs.center
-            delta = closest - c
-            out_d = np.linalg.norm(delta, axis=1)
-            dist[:, pi] = out_d - sph_r[pb[pi]]
-            with np.errstate(invalid="ignore", divide="ignore"):
-                normal[:, pi] = delta / out_d[:, None]
-            witness[:, pi] = c
+        pb = self.pair_body
+        # Broad phase, all pairs at once: distance from each body's bounding sphere to the box
+        # (a lower bound of the pair's distance; exact only where it is below broad_phase_m).
+        box_centre, box_rot, box_half = self._pair_arrays
+        c = centres[:, pb]  # (N, P, 3)
+        local = np.einsum("npi,pij->npj", c - box_centre, box_rot)
+        closest = np.einsum("npj,pij->npi", np.clip(local, -box_half, box_half), box_rot)
+        delta = closest + box_centre - c
+        out_d = np.linalg.norm(delta, axis=2)
+        dist = out_d - sph_r[pb]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            normal = delta / out_d[:, :, None]
+        witness = c.copy()
         exact = ~(dist > self.broad_phase_m)
         req = coal.DistanceRequest()
         req.gjk_tolerance = 1e-9
         req.epa_tolerance = 1e-9
         res = coal.DistanceResult()
-        geoms = [b.geometry for b in self.bodies]
         for k, pi in zip(*np.nonzero(exact), strict=True):
             bi = pb[pi]
-            oi = po[pi]
             res.clear()
             tf = coal.Transform3s(w_rot[k, bi], w_pos[k, bi])
-            coal.distance(geoms[bi], tf, self._obstacle_geoms[oi], self._obstacle_tfs[oi], req, res)
+            self._pair_distance[pi](tf, self._obstacle_tfs[self.pair_obstacle[pi]], req, res)
             dist[k, pi] = res.min_distance
             normal[k, pi] = res.normal
             witness[k, pi] = res.getNearestPoint1()
