@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gompst.planner.horizon import interpolate_warm_start, ruckig_time_optimal, search_horizon
+from gompst.planner.horizon import (
+    failure_start,
+    interpolate_warm_start,
+    ruckig_time_optimal,
+    search_horizon,
+)
 from gompst.planner.plan import PlanRequest, plan
 from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure, TransportQP
 from gompst.planner.sqp import SQPSettings, default_trust_scale, hopeless_rate, run_sqp
@@ -274,3 +279,50 @@ def test_retry_success_gallops_down_instead_of_bisecting_to_the_floor():
     below = [h for h in calls if h < 35]
     assert below
     assert min(below) >= 31
+
+
+def _failed(violation):
+    return type(
+        "R",
+        (),
+        {"feasible": False, "status": "infeasible", "x": np.zeros((1, 18)), "violation": violation},
+    )()
+
+
+def test_failure_start_leaves_a_failure_chain_that_stopped_improving():
+    """The growth phase slows the last failure down, unless it came no closer than the failure
+    before it: then it restarts from the failure that came closest."""
+    improving = {10: _failed(0.5), 11: _failed(0.2), 13: _failed(0.05)}
+    assert failure_start(improving, [10, 11, 13]) == 13
+    stuck = {10: _failed(0.5), 11: _failed(0.06), 13: _failed(0.09), 15: _failed(0.1)}
+    assert failure_start(stuck, [10, 11, 13, 15]) == 11
+    tie = {10: _failed(0.06), 11: _failed(0.06)}
+    assert failure_start(tie, [10, 11]) == 11
+    assert failure_start({10: _failed(0.3)}, [10]) == 10
+    no_violation = {10: type("R", (), {"x": None})(), 11: type("R", (), {"x": None})()}
+    assert failure_start(no_violation, [10, 11]) == 11  # results without a violation: the last
+
+
+def test_search_restarts_a_stuck_failure_chain_from_the_closest_failure():
+    """In the search itself: a chain whose violation rises again is continued from the failure
+    that came closest, and the answer is still found."""
+    violations = {20: 0.5, 22: 0.05, 25: 0.2, 28: 0.3}
+    starts = []
+
+    def solve_at(h, warm_x, warm_h):
+        starts.append((h, warm_h))
+        if h >= 30:
+            return type(
+                "R",
+                (),
+                {"feasible": True, "status": "feasible", "x": np.zeros((1, 18)), "violation": 0.0},
+            )()
+        return _failed(violations.get(h, 0.4))
+
+    res = search_horizon(solve_at, 20, h_max=100, growth=1.1, warm_from_failures=True)
+    assert res.horizon == 30
+    growth = [s for s in starts if s[0] > 20][:4]
+    assert growth[0] == (22, 20)
+    assert growth[1] == (25, 22)  # 0.05 < 0.5: continue from the last failure
+    assert growth[2] == (28, 22)  # 0.2 ≥ 0.05: restart from the closest failure
+    assert growth[3] == (31, 22)

@@ -38,6 +38,7 @@ import numpy as np
 
 __all__ = [
     "HorizonSearchResult",
+    "failure_start",
     "interpolate_warm_start",
     "ruckig_time_optimal",
     "search_horizon",
@@ -93,6 +94,26 @@ def interpolate_warm_start(x: np.ndarray, horizon_old: int, horizon_new: int, n:
     return out
 
 
+def failure_start(results: dict, below: list[int]) -> int:
+    """The failed horizon whose iterate, slowed down, starts the next longer one: the last of
+    ``below`` (ascending horizons with an iterate), unless its worst violation (``.violation``)
+    is no lower than the one before it — then the failure that came closest (the smallest
+    violation; the longer horizon of equal ones).
+
+    Slowing a failed path down normally brings it closer to feasibility from horizon to horizon;
+    when it does not, that path is a local minimum carried along, and more time does not repair
+    it (measured: in the suction grid's 2.1 kg / d_safe 0.05 case the chain from H = 64 on kept
+    a violation of ~0.1 up to H = 117 and the plan ended at 2.95 s; restarting from the closest
+    failure found 1.78 s)."""
+    last = below[-1]
+    if len(below) < 2:
+        return last
+    violation = {k: getattr(results[k], "violation", None) for k in below}
+    if any(v is None for v in violation.values()) or violation[last] < violation[below[-2]]:
+        return last
+    return min(below, key=lambda k: (violation[k], -k))
+
+
 @dataclass
 class HorizonSearchResult:
     """Smallest feasible horizon found (``None`` if none up to ``h_max``); per-horizon outcomes."""
@@ -139,9 +160,10 @@ def search_horizon(
         # a poor start.
         src = (results[best_h].x, best_h) if not cold else (None, None)
         if cold and not force_cold and warm_from_failures:
-            below = [k for k in results if k < h and results[k].x is not None]
+            below = sorted(k for k in results if k < h and results[k].x is not None)
             if below:
-                src = (results[max(below)].x, max(below))
+                k = failure_start(results, below)
+                src = (results[k].x, k)
         res = solve_at(h, src[0], src[1])
         results[h] = res
         tried[h] = res.status
