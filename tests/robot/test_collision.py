@@ -177,3 +177,49 @@ def test_box_signed_distance_to_points():
     # After a 90° yaw the box spans 1 m in x and 2 m in y.
     pts = np.array([[1.0, 2.0, 0.5], [2.0, 2.0, 0.5], [1.0, 3.5, 0.5], [1.0, 2.0, 2.0]])
     np.testing.assert_allclose(box.signed_distance_to_points(pts), [-0.5, 0.5, 0.5, 1.0])
+
+
+def test_deep_adapter_penetration_is_measured_not_a_failure_marker(robot):
+    """coal's EPA returns −DBL_MAX for this cylinder–box penetration (the gripper adapter deep in
+    the 0.9 m problem's obstacle, a configuration an SQP trial step reached); the query measures
+    it on the adapter's circumscribed prism instead: a finite negative distance and gradient."""
+    from gompst.config import REPO_ROOT
+    from gompst.experiments.problems import load_problem
+
+    problem = load_problem(REPO_ROOT / "conf" / "problem" / "files" / "transport_0.9m.yaml")
+    block = BlockSpec.steel(2.1, (0.1, 0.1), 7850.0)
+    model = CollisionModel.build(robot, block, list(problem.obstacles), broad_phase_m=np.inf)
+    q = np.array([[-0.1063, -1.5115, 2.4573, -2.3265, -1.6512, 1.1285]])
+    d, g = model.distances_and_gradients_batch(q)
+    assert np.all(np.isfinite(d))
+    assert np.all(np.isfinite(g))
+    adapter = [i for i, n in enumerate(model.pair_names) if n.startswith("gripper_adapter|")]
+    assert adapter
+    assert np.all(d[0, adapter] > -0.1)
+    assert np.min(d[0, adapter]) < 0.0
+
+
+def test_adapter_prism_agrees_with_the_cylinder_where_coal_measures_both():
+    """The fallback prism circumscribes the adapter cylinder: at random configurations its
+    distances are at most 0.3 mm smaller than the cylinder's, never larger."""
+    import coal
+
+    from gompst.robot.collision import _prism_around_cylinder
+
+    cylinder = coal.Cylinder(0.0315, 0.045)
+    prism = _prism_around_cylinder(0.0315, 0.045)
+    box = coal.Box(0.5, 0.1, 0.3)
+    box_tf = coal.Transform3s(np.eye(3), np.zeros(3))
+    rng = np.random.default_rng(7)
+    req = coal.DistanceRequest()
+    for _ in range(200):
+        axis, angle = rng.normal(size=3), rng.uniform(0, np.pi)
+        axis /= np.linalg.norm(axis)
+        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        rot = np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+        tf = coal.Transform3s(rot, rng.uniform(-0.4, 0.4, 3) + np.array([0.0, 0.12, 0.0]))
+        a, b = coal.DistanceResult(), coal.DistanceResult()
+        coal.distance(cylinder, tf, box, box_tf, req, a)
+        coal.distance(prism, tf, box, box_tf, req, b)
+        if a.min_distance > 0.0:  # separated: both exact (GJK)
+            assert -3e-4 - 1e-9 <= b.min_distance - a.min_distance <= 1e-9

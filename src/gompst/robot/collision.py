@@ -57,6 +57,9 @@ LOG = logging.getLogger(__name__)
 #: UR5 tool flange radius (ISO 9409-1-50-4-M6 flange, Ø63 mm).
 FLANGE_RADIUS_M = 0.0315
 
+#: |distance| (m) beyond which coal's answer is a failure marker (−DBL_MAX), not a distance
+_FAILED_DISTANCE_M = 1e3
+
 _LINK_PREFIXES = (
     "shoulder_link",
     "upper_arm_link",
@@ -146,6 +149,23 @@ class _Body:
     geometry: coal.CollisionGeometry
     sphere_center: np.ndarray  # (3,) in the body frame
     sphere_radius: float
+    # polytope used where coal cannot measure a penetration of ``geometry`` (see ``_query``)
+    polytope: coal.CollisionGeometry | None = None
+
+
+def _prism_around_cylinder(radius: float, length: float, sides: int = 24) -> coal.ConvexBase:
+    """Convex prism circumscribing a z-axis cylinder (radius, full length; m): coal's EPA
+    fails on some deep cylinder–box penetrations (it returns −DBL_MAX), and on a polytope it
+    does not. Circumscribed, so the prism's distances are never larger than the cylinder's (at
+    most ``radius · (1/cos(π/sides) − 1)`` ≈ 0.3 mm smaller for the adapter)."""
+    r = radius / math.cos(math.pi / sides)
+    angles = 2.0 * math.pi * np.arange(sides) / sides
+    points = [
+        np.array([r * math.cos(a), r * math.sin(a), z])
+        for z in (-length / 2.0, length / 2.0)
+        for a in angles
+    ]
+    return coal.Convex.convexHull(points, False, "Qt")
 
 
 def _sphere_of_points(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -206,6 +226,7 @@ def _robot_bodies(robot: RobotModel, block: BlockSpec | None) -> tuple[list[_Bod
             coal.Cylinder(FLANGE_RADIUS_M, adapter_len),
             np.zeros(3),
             float(math.hypot(FLANGE_RADIUS_M, adapter_len / 2.0)),
+            _prism_around_cylinder(FLANGE_RADIUS_M, adapter_len),
         )
     )
     plate = np.array([gripper.plate_size_m, gripper.plate_size_m, gripper.plate_thickness_m])
@@ -320,7 +341,12 @@ class CollisionModel:
             np.array([obstacles[o].size / 2.0 for o in pair_obs]).reshape(-1, 3),
         )
         pair_distance = tuple(
-            coal.ComputeDistance(bodies[b].geometry, geoms[o])
+            (
+                coal.ComputeDistance(bodies[b].geometry, geoms[o]),
+                None
+                if bodies[b].polytope is None
+                else coal.ComputeDistance(bodies[b].polytope, geoms[o]),
+            )
             for b, o in zip(pair_body, pair_obs, strict=True)
         )
         return cls(
@@ -435,7 +461,19 @@ class CollisionModel:
             bi = pb[pi]
             res.clear()
             tf = coal.Transform3s(w_rot[k, bi], w_pos[k, bi])
-            self._pair_distance[pi](tf, self._obstacle_tfs[self.pair_obstacle[pi]], req, res)
+            exact_fn, polytope_fn = self._pair_distance[pi]
+            obstacle_tf = self._obstacle_tfs[self.pair_obstacle[pi]]
+            exact_fn(tf, obstacle_tf, req, res)
+            if not abs(res.min_distance) < _FAILED_DISTANCE_M and polytope_fn is not None:
+                res.clear()
+                polytope_fn(tf, obstacle_tf, req, res)
+            if not abs(res.min_distance) < _FAILED_DISTANCE_M:
+                # No polytope to retry with (none has failed in our tests): keep the bounding
+                # sphere's signed lower bound, with a finite normal even at the box centre.
+                if not np.all(np.isfinite(normal[k, pi])):
+                    towards = box_centre[pi] - c[k, pi]
+                    normal[k, pi] = towards / max(float(np.linalg.norm(towards)), 1e-12)
+                continue
             dist[k, pi] = res.min_distance
             normal[k, pi] = res.normal
             witness[k, pi] = res.getNearestPoint1()
