@@ -104,7 +104,7 @@ def failure_start(results: dict, below: list[int]) -> int:
     when it does not, that path is a local minimum carried along, and more time does not repair
     it (measured: in the suction grid's 2.1 kg / d_safe 0.05 case the chain from H = 64 on kept
     a violation of ~0.1 up to H = 117 and the plan ended at 2.95 s; restarting from the closest
-    failure found 1.78 s)."""
+    failure found 1.78-1.80 s)."""
     last = below[-1]
     if len(below) < 2:
         return last
