@@ -4,7 +4,8 @@ Moving bodies (each a convex coal geometry rigidly attached to a joint):
 
 - the UR5 links ``shoulder_link`` … ``wrist_3_link``: convex hulls of example-robot-data's
   collision meshes (loaded through ``pinocchio.buildGeomFromUrdf``, hull built by coal/qhull);
-- the gripper: ``gripper_adapter`` (cylinder, flange Ø63 mm, flange face → plate), ``gripper_plate``
+- the gripper: ``gripper_adapter`` (cylinder, flange Ø63 mm, flange face → plate; measured on a
+  circumscribed 24-sided prism where coal's EPA fails on a deep penetration), ``gripper_plate``
   (box, ``plate_size × plate_size × plate_thickness``) and ``gripper_cups`` (box around the four
   cups, ``(spacing + Ø) × (spacing + Ø) × cup_height``, its far face on the cup-lip plane);
 - the held block (``BlockSpec``): a box whose grasped face lies on the cup-lip plane.
@@ -275,8 +276,9 @@ class CollisionModel:
     _obstacle_geoms: tuple = field(repr=False, compare=False, default=())
     _obstacle_tfs: tuple = field(repr=False, compare=False, default=())
     # Per-query constants, stacked once in ``build`` so a query is a few array operations:
-    # per body the joint, placement and bounding sphere; per pair the obstacle frame and a
-    # coal distance functor (cheaper per call than coal.distance for a fixed pair of shapes).
+    # per body the joint, placement and bounding sphere; per pair the obstacle frame and coal
+    # distance functors (cheaper per call than coal.distance for a fixed pair of shapes) for the
+    # body's geometry and, where it has one, its fallback polytope.
     _body_arrays: tuple = field(repr=False, compare=False, default=())
     _pair_arrays: tuple = field(repr=False, compare=False, default=())
     _pair_distance: tuple = field(repr=False, compare=False, default=())
