@@ -223,3 +223,20 @@ def test_adapter_prism_agrees_with_the_cylinder_where_coal_measures_both():
         coal.distance(prism, tf, box, box_tf, req, b)
         if a.min_distance > 0.0:  # separated: both exact (GJK)
             assert -3e-4 - 1e-9 <= b.min_distance - a.min_distance <= 1e-9
+
+
+def test_model_owns_the_shapes_its_distance_functors_use(robot, block, scene):
+    """coal's per-pair distance functors hold only C++ pointers to the shapes: a model whose
+    builder's locals are gone (and collected) must still answer, and answer the same."""
+    import gc
+
+    def build():
+        return CollisionModel.build(robot, block, list(scene), broad_phase_m=np.inf)
+
+    model = build()
+    gc.collect()
+    q = robot.home_q[None, :] + np.linspace(-0.3, 0.3, 5)[:, None]
+    d, g = model.distances_and_gradients_batch(q)
+    d_ref, g_ref = build().distances_and_gradients_batch(q)
+    np.testing.assert_array_equal(d, d_ref)
+    np.testing.assert_array_equal(g, g_ref)

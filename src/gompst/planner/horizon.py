@@ -39,6 +39,7 @@ import numpy as np
 __all__ = [
     "HorizonSearchResult",
     "failure_start",
+    "grown_horizon",
     "interpolate_warm_start",
     "ruckig_time_optimal",
     "search_horizon",
@@ -92,6 +93,12 @@ def interpolate_warm_start(x: np.ndarray, horizon_old: int, horizon_new: int, n:
     out[horizon_new + 1 :] = out[horizon_new]
     out[horizon_new:, 6:] = 0.0
     return out
+
+
+def grown_horizon(h: int, growth: float, h_max: int) -> int:
+    """One geometric growth step from ``h``: ``⌈growth · h⌉``, at least ``h + 1``, at most
+    ``h_max``."""
+    return min(h_max, max(h + 1, math.ceil(h * growth)))
 
 
 def failure_start(results: dict, below: list[int]) -> int:
@@ -202,7 +209,7 @@ def search_horizon(
             if tried[h] == "linear_infeasible":
                 h += 1  # too short for the limits alone: the answer is close, and cheap to test
             else:
-                h = min(h_max, max(h + 1, math.ceil(h * growth)))
+                h = grown_horizon(h, growth, h_max)
             if attempt(h):
                 hi_good = h
                 break

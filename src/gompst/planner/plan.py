@@ -30,7 +30,12 @@ import numpy as np
 
 from gompst.constraints.base import TrajectoryConstraint
 from gompst.planner.feasibility import FeasibilityReport, check_feasibility
-from gompst.planner.horizon import interpolate_warm_start, ruckig_time_optimal, search_horizon
+from gompst.planner.horizon import (
+    grown_horizon,
+    interpolate_warm_start,
+    ruckig_time_optimal,
+    search_horizon,
+)
 from gompst.planner.presets import PRESETS, PresetError, suction_constraint
 from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure
 from gompst.planner.sqp import (
@@ -600,7 +605,7 @@ def plan(
         # If the collision-only SQP cannot clear the obstacles from a cold start at H_0 (it
         # can stall with the arm through a box), a longer horizon usually can.
         def grown(h: int) -> int:
-            return min(h_max, max(h + 1, math.ceil(settings.horizon_growth * h)))
+            return grown_horizon(h, settings.horizon_growth, h_max)
 
         h_ref = h0
         for _ in range(3):

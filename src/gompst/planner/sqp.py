@@ -321,17 +321,16 @@ def run_sqp(
             new_values = eval_timed(sol.x)
             new_merit = smooth(sol.x) + penalty * _violation_sum(new_values)
             ratio = (merit - new_merit) / predicted
-            step_x = sol.x
+            step_x, alpha = sol.x, 1.0
             if ratio < settings.accept_ratio:
                 step_x, new_values, new_merit, alpha = backtrack(x, sol.x, merit, predicted)
-                if step_x is not None:
-                    ratio = settings.accept_ratio  # accepted part-way: keep the smaller box
-                    trust *= alpha
             if step_x is not None:
                 x, values, merit = step_x, new_values, new_merit
                 viol_max = _violation_max(values)
                 accepted.append(viol_max)
-                if ratio >= settings.grow_ratio:
+                if alpha < 1.0:
+                    trust *= alpha  # accepted part-way: the box that size of step fitted in
+                elif ratio >= settings.grow_ratio:
                     trust = min(trust * settings.trust_grow, settings.trust_max)
                 if viol_max <= settings.constraint_tol and settings.stop_when_feasible:
                     return SQPResult("feasible", x, viol_max, iterations, solves, "", timings)

@@ -273,6 +273,8 @@ class CollisionModel:
     pair_names: tuple[str, ...]
     skipped_pairs: Mapping[str, str]
     broad_phase_m: float
+    # Owns the obstacle shapes: coal's distance functors below keep only C++ pointers to them
+    # (dropping this field lets the shapes be freed under the functors: a segfault).
     _obstacle_geoms: tuple = field(repr=False, compare=False, default=())
     _obstacle_tfs: tuple = field(repr=False, compare=False, default=())
     # Per-query constants, stacked once in ``build`` so a query is a few array operations:
