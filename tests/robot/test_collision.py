@@ -240,3 +240,26 @@ def test_model_owns_the_shapes_its_distance_functors_use(robot, block, scene):
     d_ref, g_ref = build().distances_and_gradients_batch(q)
     np.testing.assert_array_equal(d, d_ref)
     np.testing.assert_array_equal(g, g_ref)
+
+
+def test_nearest_k_is_exact_where_it_counts_and_a_bound_elsewhere(robot, block, scene):
+    """``nearest=K`` skips exact queries that cannot change a waypoint's K nearest pairs: those
+    K (values and gradients) equal the full query's, and every other value is a lower bound of
+    the exact distance — also for pairs deep in an obstacle, where a bounding sphere's centre
+    lies inside the box (400 seeded configurations, many penetrating the wall)."""
+    model = CollisionModel.build(robot, block, scene)
+    rng = np.random.default_rng(7)
+    q = robot.home_q + rng.uniform(-0.9, 0.9, (400, 6))
+    d_full, g_full = model.distances_and_gradients_batch(q)
+    assert np.mean(d_full.min(axis=1) < 0.0) > 0.1  # the sample does penetrate
+    exact = CollisionModel.build(robot, block, scene, broad_phase_m=np.inf).distances_batch(q)
+    for k in (1, 3, 5):
+        d, g = model.distances_and_gradients_batch(q, nearest=k)
+        np.testing.assert_array_equal(model.distances_batch(q, nearest=k), d)
+        order_full = np.argsort(d_full, axis=1, kind="stable")[:, :k]
+        order = np.argsort(d, axis=1, kind="stable")[:, :k]
+        np.testing.assert_array_equal(order, order_full)
+        rows = np.arange(len(q))[:, None]
+        np.testing.assert_array_equal(d[rows, order], d_full[rows, order_full])
+        np.testing.assert_array_equal(g[rows, order], g_full[rows, order_full])
+        assert np.all(d <= exact + 1e-9)

@@ -77,7 +77,7 @@ class _NormConstraintBase(abc.ABC):
         sf = trajectory_specific_force(self.robot, q, qd, qdd, self._jacobian_fn)
         value, upper, dv_ds = self.row_values(sf.s)
         n = value.shape[0]
-        jac = np.einsum("nk,nkd->nd", dv_ds, sf.ds_dx)[:, None, :]
+        jac = dv_ds[:, None, :] @ sf.ds_dx  # (N, 1, 18)
         return ConstraintValue(
             value=value,
             upper=upper,

@@ -79,11 +79,13 @@ class CollisionConstraint:
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
         """Values and q-Jacobians at the (N, 6) configurations ``q`` (qd, qdd unused)."""
-        d, grad = self.model.distances_and_gradients_batch(np.asarray(q, dtype=float))
+        d, grad = self.model.distances_and_gradients_batch(
+            np.asarray(q, dtype=float), nearest=self.k
+        )
         return self._pack(np.asarray(d), np.asarray(grad))
 
     def values(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
-        d = self.model.distances_batch(np.asarray(q, dtype=float))
+        d = self.model.distances_batch(np.asarray(q, dtype=float), nearest=self.k)
         return self._pack(np.asarray(d), None)
 
     def all_distances(self, q: np.ndarray) -> np.ndarray:

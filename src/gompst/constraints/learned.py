@@ -166,7 +166,7 @@ class LearnedSuctionConstraint:
         n = sf.s.shape[0]
         g, dg_ds = self.value_and_input_gradient(sf.s)
         idx = window_index(n, self.h)
-        jac = np.einsum("nhk,nhkd->nhd", dg_ds, sf.ds_dx[idx])
+        jac = (dg_ds[:, :, None, :] @ sf.ds_dx[idx])[:, :, 0, :]  # (N, h, 18)
         return ConstraintValue(
             value=g,
             upper=np.full(n, self.upper_bound),

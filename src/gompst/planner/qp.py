@@ -42,6 +42,7 @@ import cvxpy as cp
 import numpy as np
 
 from gompst.constraints.base import STATE_DIM
+from gompst.planner.direct import DirectClarabel
 
 log = logging.getLogger(__name__)
 
@@ -154,10 +155,13 @@ class TransportQP:
     Not thread-safe: the parameters are the problem's state. Use :class:`QPCache` to share.
     """
 
-    def __init__(self, structure: QPStructure) -> None:
+    def __init__(self, structure: QPStructure, *, direct: bool = True) -> None:
         self.structure = structure
         #: keyword options passed to the solver on every solve (see ``planner.solver_options``)
         self.solver_options: dict = {}
+        #: Clarabel solves go through :class:`DirectClarabel` (False: ``Problem.solve``)
+        self.direct = direct
+        self._direct: DirectClarabel | None = None
         n = structure.n_waypoints
         if n < 2:
             raise ValueError(f"the QP needs at least 2 waypoints, got {n}")
@@ -203,7 +207,10 @@ class TransportQP:
                 raise ValueError(f"constraint group '{g.name}': window index outside 0..{n - 1}")
             jac = [cp.Parameter((g.rows, len(g.cols)), name=f"J{gi}_{j}") for j in range(g.window)]
             rhs = cp.Parameter(g.rows, name=f"b{gi}")
-            slack = cp.Variable(g.rows, nonneg=True, name=f"slack{gi}")
+            # σ ≥ 0 as a constraint, not a variable attribute: an attribute makes CVXPY swap in a
+            # new variable, and the direct solve path reads variables by their own columns.
+            slack = cp.Variable(g.rows, name=f"slack{gi}")
+            cons.append(slack >= 0)
             cols = list(g.cols)
             lhs = 0
             for j in range(g.window):
@@ -311,6 +318,8 @@ class TransportQP:
     # ------------------------------------------------------------------ solving
     def solve(self) -> QPSolution:
         """Solve with the current parameters. Never raises on solver failure: status says."""
+        if self.structure.solver == "CLARABEL" and self.direct:
+            return self._solve_direct()
         solver = self.structure.solver
         kwargs: dict = dict(self.solver_options)
         if solver == "OSQP":
@@ -343,6 +352,42 @@ class TransportQP:
         slack = [np.maximum(s.value, 0.0) if good else np.zeros(s.shape) for s in self.slacks]
         smooth = float(self._smooth.value) if good else float("nan")
         return QPSolution(status, None if x is None else np.array(x), slack, smooth, dt)
+
+    def _solve_direct(self) -> QPSolution:
+        """The same QP through :class:`~gompst.planner.direct.DirectClarabel` (CVXPY's
+        parameter map, one persistent Clarabel solver; no generic solve chain per call)."""
+        t0 = time.perf_counter()
+        if self._direct is None:
+            self._direct = DirectClarabel(self.problem, self.solver_options)
+            self.stats.compile_time_s += self._direct.setup_time_s
+        self._direct.settings = self.solver_options
+        try:
+            result = self._direct.solve()
+            status = result.status
+        except (ValueError, RuntimeError) as exc:  # Clarabel raises on malformed numbers
+            result, status = None, f"solver_error: {exc}"
+        dt = time.perf_counter() - t0
+        self.stats.solves += 1
+        self.stats.solve_time_s += dt
+        if result is not None:
+            self.stats.solver_time_s += result.solve_time_s
+        values = result.values if result is not None else None
+        if values is None:
+            return QPSolution(
+                status, None, [np.zeros(s.shape) for s in self.slacks], float("nan"), dt
+            )
+        x = np.hstack([values[b.id] for b in self._blocks])
+        if not np.all(np.isfinite(x)):
+            return QPSolution(
+                "non_finite_solution",
+                None,
+                [np.zeros(s.shape) for s in self.slacks],
+                float("nan"),
+                dt,
+            )
+        slack = [np.maximum(values[s.id], 0.0) for s in self.slacks]
+        smooth = 0.5 * float(self.weight.value) * float(np.sum(x[:, QDD] ** 2))
+        return QPSolution(status, x, slack, smooth, dt)
 
 
 @dataclass

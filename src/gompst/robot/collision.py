@@ -180,12 +180,7 @@ def _box_points(size: np.ndarray) -> np.ndarray:
 
 
 def _robot_bodies(robot: RobotModel, block: BlockSpec | None) -> tuple[list[_Body], list[str]]:
-    geom_model = pin.buildGeomFromUrdf(
-        robot.model,
-        str(robot.urdf_path),
-        pin.GeometryType.COLLISION,
-        package_dirs=[str(robot.package_dir.parent.parent)],
-    )
+    geom_model = robot.collision_geometry
     bodies: list[_Body] = []
     ignored: list[str] = []
     for obj in geom_model.geometryObjects:
@@ -199,7 +194,8 @@ def _robot_bodies(robot: RobotModel, block: BlockSpec | None) -> tuple[list[_Bod
         scale = np.asarray(obj.meshScale)
         if not np.allclose(scale, 1.0):
             raise RuntimeError(f"{robot.urdf_path}: unexpected mesh scale {scale} for {link}")
-        geo.buildConvexHull(True, "Qt")
+        if geo.convex is None:  # built once per robot (the geometry is the robot's, cached)
+            geo.buildConvexHull(True, "Qt")
         hull = geo.convex
         points = np.asarray(hull.points()).copy()
         centre, radius = _sphere_of_points(points)
@@ -387,13 +383,22 @@ class CollisionModel:
         d, g = self.distances_and_gradients_batch(np.asarray(q, dtype=float).reshape(1, -1))
         return d[0], g[0]
 
-    def distances_batch(self, q: np.ndarray) -> np.ndarray:
-        """Signed distances (N, P) m for configurations ``q`` (N, 6)."""
-        return self._query(q, gradients=False)[0]
+    def distances_batch(self, q: np.ndarray, nearest: int | None = None) -> np.ndarray:
+        """Signed distances (N, P) m for configurations ``q`` (N, 6).
 
-    def distances_and_gradients_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Signed distances (N, P) m and gradients (N, P, 6) m/rad for ``q`` (N, 6)."""
-        d, g = self._query(q, gradients=True)
+        With ``nearest = K`` only the K nearest pairs of each waypoint are guaranteed exact: a
+        pair whose bounding-sphere lower bound is no smaller than the K-th smallest exact
+        distance found at that waypoint keeps the lower bound (it cannot be among the K
+        nearest), which saves most exact queries near obstacles. Without it every pair within
+        ``broad_phase_m`` is exact."""
+        return self._query(q, gradients=False, nearest=nearest)[0]
+
+    def distances_and_gradients_batch(
+        self, q: np.ndarray, nearest: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distances (N, P) m and gradients (N, P, 6) m/rad for ``q`` (N, 6);
+        ``nearest`` as in :meth:`distances_batch`."""
+        d, g = self._query(q, gradients=True, nearest=nearest)
         return d, g
 
     def min_distance(self, q: np.ndarray) -> tuple[float, str]:
@@ -416,7 +421,9 @@ class CollisionModel:
             raise ValueError("collision query: q contains non-finite values")
         return q
 
-    def _query(self, q: np.ndarray, gradients: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    def _query(
+        self, q: np.ndarray, gradients: bool, nearest: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         q = self._check_q(q)
         n = q.shape[0]
         model = self.robot.model
@@ -440,16 +447,18 @@ class CollisionModel:
         b_joint, b_rot, b_pos, sph_c, sph_r = self._body_arrays
         rj = rot_j[:, b_joint]
         w_rot = rj @ b_rot
-        w_pos = np.einsum("nbij,bj->nbi", rj, b_pos) + pos_j[:, b_joint]
-        centres = np.einsum("nbij,bj->nbi", w_rot, sph_c) + w_pos  # (N, B, 3)
+        # matmul, not einsum, throughout: ~15x faster on these small stacked arrays
+        # matmul, not einsum, throughout: ~15x faster on these small stacked arrays
+        w_pos = (rj @ b_pos[:, :, None])[..., 0] + pos_j[:, b_joint]
+        centres = (w_rot @ sph_c[:, :, None])[..., 0] + w_pos  # (N, B, 3)
 
         pb = self.pair_body
         # Broad phase, all pairs at once: distance from each body's bounding sphere to the box
         # (a lower bound of the pair's distance; exact only where it is below broad_phase_m).
         box_centre, box_rot, box_half = self._pair_arrays
         c = centres[:, pb]  # (N, P, 3)
-        local = np.einsum("npi,pij->npj", c - box_centre, box_rot)
-        closest = np.einsum("npj,pij->npi", np.clip(local, -box_half, box_half), box_rot)
+        local = ((c - box_centre)[:, :, None, :] @ box_rot)[:, :, 0, :]  # box frame
+        closest = (box_rot @ np.clip(local, -box_half, box_half)[..., None])[..., 0]
         delta = closest + box_centre - c
         out_d = np.linalg.norm(delta, axis=2)
         dist = out_d - sph_r[pb]
@@ -461,26 +470,77 @@ class CollisionModel:
         req.gjk_tolerance = 1e-9
         req.epa_tolerance = 1e-9
         res = coal.DistanceResult()
-        for k, pi in zip(*np.nonzero(exact), strict=True):
-            bi = pb[pi]
+        wp, pairs = np.nonzero(exact)
+        lower = np.zeros(len(wp))
+        if nearest is not None:
+            # A lower bound of the signed distance also inside the box: with the sphere centre
+            # at depth D below the box surface the body penetrates at most D + r (the broad
+            # phase's ``dist`` is −r there, not a bound).
+            lower = dist[wp, pairs]
+            depth = np.min(box_half[pairs] - np.abs(local[wp, pairs]), axis=1)
+            inside = depth >= 0.0
+            if np.any(inside):
+                lower = np.where(inside, -(depth + sph_r[pb[pairs]]), lower)
+            # per waypoint in ascending lower bound, so that the pruning below can stop early
+            order = np.lexsort((lower, wp))
+            wp, pairs, lower = wp[order], pairs[order], lower[order]
+        # The loop runs once per exact query (hundreds per call near obstacles): Python ints and
+        # lists instead of numpy scalars, and one scatter into the arrays afterwards, halve its
+        # overhead per query.
+        lower = lower.tolist()
+        bodies = pb[pairs].tolist()
+        pair_fns = self._pair_distance
+        pair_obstacle_tf = [self._obstacle_tfs[o] for o in self.pair_obstacle.tolist()]
+        done_k, done_p, done_d, done_n, done_w = [], [], [], [], []
+        failed = []
+        pruned_k, pruned_p, pruned_d = [], [], []
+        found: list[float] = []  # exact distances of the current waypoint (with ``nearest``)
+        current = -1
+        for k, pi, bi, lb in zip(wp.tolist(), pairs.tolist(), bodies, lower, strict=True):
+            if nearest is not None:
+                if k != current:
+                    current, found = k, []
+                elif len(found) >= nearest and lb >= sorted(found)[nearest - 1]:
+                    # exact distance ≥ lower bound ≥ K-th nearest: not among the K; report
+                    # the bound (the broad phase's −r is none for a centre inside the box)
+                    pruned_k.append(k)
+                    pruned_p.append(pi)
+                    pruned_d.append(lb)
+                    continue
             res.clear()
             tf = coal.Transform3s(w_rot[k, bi], w_pos[k, bi])
-            exact_fn, polytope_fn = self._pair_distance[pi]
-            obstacle_tf = self._obstacle_tfs[self.pair_obstacle[pi]]
+            exact_fn, polytope_fn = pair_fns[pi]
+            obstacle_tf = pair_obstacle_tf[pi]
             exact_fn(tf, obstacle_tf, req, res)
-            if not abs(res.min_distance) < _FAILED_DISTANCE_M and polytope_fn is not None:
+            d = res.min_distance
+            if not abs(d) < _FAILED_DISTANCE_M and polytope_fn is not None:
                 res.clear()
                 polytope_fn(tf, obstacle_tf, req, res)
-            if not abs(res.min_distance) < _FAILED_DISTANCE_M:
-                # No polytope to retry with (none has failed in our tests): keep the bounding
-                # sphere's signed lower bound, with a finite normal even at the box centre.
-                if not np.all(np.isfinite(normal[k, pi])):
-                    towards = box_centre[pi] - c[k, pi]
-                    normal[k, pi] = towards / max(float(np.linalg.norm(towards)), 1e-12)
+                d = res.min_distance
+            if not abs(d) < _FAILED_DISTANCE_M:
+                failed.append((k, pi))
                 continue
-            dist[k, pi] = res.min_distance
-            normal[k, pi] = res.normal
-            witness[k, pi] = res.getNearestPoint1()
+            done_k.append(k)
+            done_p.append(pi)
+            done_d.append(d)
+            if gradients:
+                # copies: coal returns views of the result object, which the next query reuses
+                done_n.append(np.array(res.normal))
+                done_w.append(np.array(res.getNearestPoint1()))
+            found.append(d)
+        if pruned_k:
+            dist[pruned_k, pruned_p] = pruned_d
+        if done_k:
+            dist[done_k, done_p] = done_d
+            if gradients:
+                normal[done_k, done_p] = done_n
+                witness[done_k, done_p] = done_w
+        for k, pi in failed:
+            # No polytope to retry with (none has failed in our tests): keep the bounding
+            # sphere's signed lower bound, with a finite normal even at the box centre.
+            if not np.all(np.isfinite(normal[k, pi])):
+                towards = box_centre[pi] - c[k, pi]
+                normal[k, pi] = towards / max(float(np.linalg.norm(towards)), 1e-12)
         if not gradients:
             return dist, None
         # ∂d/∂q = −nᵀ(J_lin − [p]× J_ang) = −nᵀ J_lin + (n × p)ᵀ J_ang, joints up to the body's.
@@ -488,7 +548,7 @@ class CollisionModel:
         j_lin = jac[:, :3, :]
         j_ang = jac[:, 3:, :]
         n_x_p = np.cross(normal, witness)
-        grad = -np.einsum("npi,nij->npj", normal, j_lin) + np.einsum("npi,nij->npj", n_x_p, j_ang)
+        grad = -(normal @ j_lin) + n_x_p @ j_ang  # (N, P, 3) @ (N, 3, nv)
         # Joint columns beyond the body's joint do not move it (joint index j ↔ column j-1).
         mask = np.arange(1, model.nv + 1)[None, :] <= pair_joint[:, None]
         grad *= mask[None, :, :]

@@ -146,6 +146,18 @@ class RobotModel:
         return self.model.createData()
 
     @cached_property
+    def collision_geometry(self) -> pin.GeometryModel:
+        """The URDF's collision geometry, loaded once per model (mesh loading took ~16 ms of
+        every collision-model build). Shared by every collision model of this robot: read-only
+        apart from the convex hulls :mod:`gompst.robot.collision` builds once on it."""
+        return pin.buildGeomFromUrdf(
+            self.model,
+            str(self.urdf_path),
+            pin.GeometryType.COLLISION,
+            package_dirs=[str(self.package_dir.parent.parent)],
+        )
+
+    @cached_property
     def tool_placement_in_flange(self) -> pin.SE3:
         return self.model.frames[self.tool_frame_id].placement
 
