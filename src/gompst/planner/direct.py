@@ -112,18 +112,20 @@ class DirectClarabel:
             setattr(settings, key, val)
         return settings
 
-    def _parameter_vector(self) -> np.ndarray:
+    def _parameter_vector(self, values: dict[int, np.ndarray]) -> np.ndarray:
         prog = self._prog
 
         def value(param_id):
+            if param_id in values:
+                return values[param_id]
             return np.asarray(prog.id_to_param[param_id].value, dtype=float)
 
         return canonInterface.get_parameter_vector(
             prog.total_param_size, prog.param_id_to_col, prog.param_id_to_size, value
         )
 
-    def _data(self):
-        theta = self._parameter_vector()
+    def _data(self, values: dict[int, np.ndarray]):
+        theta = self._parameter_vector(values)
         q = np.asarray(self._prog.q @ theta).ravel()[: self._n]
         flat = np.asarray(self._a_map @ theta).ravel()
         a_values = -flat[: self._n_a]  # CVXPY stores A x + b ∈ K; Clarabel takes A x + s = b
@@ -145,9 +147,10 @@ class DirectClarabel:
             p = sp.csc_matrix((p_values, *self._p_pattern), shape=(self._n, self._n))
         return clarabel.DefaultSolver(p, q, a, b, self._cones, settings)
 
-    def solve(self) -> DirectSolution:
-        """Solve with the parameters' current values."""
-        p_values, q, a_values, b = self._data()
+    def solve(self, values: dict[int, np.ndarray] | None = None) -> DirectSolution:
+        """Solve with the parameters' current values; ``values`` (parameter id → array of the
+        parameter's shape) overrides them, unvalidated: the caller checks."""
+        p_values, q, a_values, b = self._data(values or {})
         if self._solver is None:
             self._solver = self._new_solver(p_values, q, a_values, b)
         else:

@@ -162,6 +162,7 @@ class TransportQP:
         #: Clarabel solves go through :class:`DirectClarabel` (False: ``Problem.solve``)
         self.direct = direct
         self._direct: DirectClarabel | None = None
+        self._values: dict[int, np.ndarray] = {}
         n = structure.n_waypoints
         if n < 2:
             raise ValueError(f"the QP needs at least 2 waypoints, got {n}")
@@ -232,6 +233,10 @@ class TransportQP:
         self._compiled = False
         self.stats.compile_time_s = time.perf_counter() - t0
 
+    @property
+    def _uses_direct(self) -> bool:
+        return self.direct and self.structure.solver == "CLARABEL"
+
     # ------------------------------------------------------------------ parameters
     def set_problem(
         self,
@@ -299,9 +304,11 @@ class TransportQP:
         upper[empty] = self._hi[empty]
         lower[self._tail :] = self._goal  # waypoints t >= H pinned to the goal at rest
         upper[self._tail :] = self._goal
-        self.lower.value = lower
-        self.upper.value = upper
-        self.penalty.value = float(penalty)
+        if not (np.isfinite(penalty) and penalty >= 0.0):
+            raise ValueError(f"penalty must be finite and >= 0, got {penalty}")
+        self._set(self.lower, lower)
+        self._set(self.upper, upper)
+        self._set(self.penalty, float(penalty))
         if len(linearisations) != len(self.structure.groups):
             raise ValueError("one linearisation per constraint group is required")
         for gi, (g, (excess, jac, _)) in enumerate(
@@ -311,9 +318,23 @@ class TransportQP:
             jx = np.zeros(g.rows)
             for j in range(g.window):
                 block = jac[:, j, :]
-                self.group_jac[gi][j].value = block
+                self._set(self.group_jac[gi][j], block)
                 jx += np.einsum("mc,mc->m", block, x_ref[g.index[:, j]][:, cols])
-            self.group_rhs[gi].value = jx - excess
+            self._set(self.group_rhs[gi], jx - excess)
+
+    def _set(self, param: cp.Parameter, value) -> None:
+        """Per-iteration parameter values. The direct path reads them from ``_values``: CVXPY's
+        validation on every assignment (~50 µs each, a dozen per QP) is replaced by the shape
+        and finiteness checks here; the generic path needs them on the parameters."""
+        if not self._uses_direct:
+            param.value = value
+            return
+        value = np.asarray(value, dtype=float)
+        if value.shape != param.shape:
+            raise ValueError(f"parameter '{param.name()}': shape {value.shape}, not {param.shape}")
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"parameter '{param.name()}': non-finite values")
+        self._values[param.id] = value
 
     # ------------------------------------------------------------------ solving
     def solve(self) -> QPSolution:
@@ -362,7 +383,7 @@ class TransportQP:
             self.stats.compile_time_s += self._direct.setup_time_s
         self._direct.settings = self.solver_options
         try:
-            result = self._direct.solve()
+            result = self._direct.solve(self._values)
             status = result.status
         except (ValueError, RuntimeError) as exc:  # Clarabel raises on malformed numbers
             result, status = None, f"solver_error: {exc}"
