@@ -27,6 +27,10 @@ X̄[index_g[:, j]]``. The window index arrays are part of the structure (they ar
 constraint family and horizon capacity); ``cols_g`` selects the state columns the rows depend on
 (collision rows use ``q`` only). The ℓ1 penalty ``μ`` on the slacks ``σ`` is the TrajOpt-style
 exact penalty; the SQP (``gompst.planner.sqp``) owns the trust-region / penalty logic.
+
+Clarabel solves go through :class:`~gompst.planner.direct.DirectClarabel`: CVXPY's compiled
+parameter map applied directly and one persistent Clarabel solver updated in place — the data
+``Problem.solve`` would pass, without its per-call chain (``direct=False`` keeps ``Problem.solve``).
 """
 
 from __future__ import annotations
