@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import clarabel
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 from cvxpy.cvxcore.python import canonInterface
 from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
 
@@ -137,8 +138,6 @@ class DirectClarabel:
         return p_values, q, a_values, b
 
     def _new_solver(self, p_values, q, a_values, b):
-        import scipy.sparse as sp
-
         settings = self._clarabel_settings(self._settings)
         a = sp.csc_matrix((a_values, *self._a_pattern), shape=(self._m, self._n))
         if p_values is None:

@@ -343,7 +343,7 @@ class TransportQP:
     # ------------------------------------------------------------------ solving
     def solve(self) -> QPSolution:
         """Solve with the current parameters. Never raises on solver failure: status says."""
-        if self.structure.solver == "CLARABEL" and self.direct:
+        if self._uses_direct:
             return self._solve_direct()
         solver = self.structure.solver
         kwargs: dict = dict(self.solver_options)
@@ -389,27 +389,21 @@ class TransportQP:
         try:
             result = self._direct.solve(self._values)
             status = result.status
-        except (ValueError, RuntimeError) as exc:  # Clarabel raises on malformed numbers
+        except (ValueError, RuntimeError) as exc:  # e.g. Clarabel rejecting an update
             result, status = None, f"solver_error: {exc}"
         dt = time.perf_counter() - t0
         self.stats.solves += 1
         self.stats.solve_time_s += dt
+        values = None
         if result is not None:
             self.stats.solver_time_s += result.solve_time_s
-        values = result.values if result is not None else None
-        if values is None:
-            return QPSolution(
-                status, None, [np.zeros(s.shape) for s in self.slacks], float("nan"), dt
-            )
-        x = np.hstack([values[b.id] for b in self._blocks])
-        if not np.all(np.isfinite(x)):
-            return QPSolution(
-                "non_finite_solution",
-                None,
-                [np.zeros(s.shape) for s in self.slacks],
-                float("nan"),
-                dt,
-            )
+            values = result.values
+        x = None if values is None else np.hstack([values[b.id] for b in self._blocks])
+        if x is not None and not np.all(np.isfinite(x)):
+            x, status = None, "non_finite_solution"
+        if x is None:
+            no_slack = [np.zeros(s.shape) for s in self.slacks]
+            return QPSolution(status, None, no_slack, float("nan"), dt)
         slack = [np.maximum(values[s.id], 0.0) for s in self.slacks]
         smooth = 0.5 * float(self.weight.value) * float(np.sum(x[:, QDD] ** 2))
         return QPSolution(status, x, slack, smooth, dt)
