@@ -448,7 +448,6 @@ class CollisionModel:
         rj = rot_j[:, b_joint]
         w_rot = rj @ b_rot
         # matmul, not einsum, throughout: ~15x faster on these small stacked arrays
-        # matmul, not einsum, throughout: ~15x faster on these small stacked arrays
         w_pos = (rj @ b_pos[:, :, None])[..., 0] + pos_j[:, b_joint]
         centres = (w_rot @ sph_c[:, :, None])[..., 0] + w_pos  # (N, B, 3)
 
