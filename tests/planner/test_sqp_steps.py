@@ -81,3 +81,39 @@ def test_group_margin_is_per_constraint_and_keeps_the_bound(
 def test_sqp_settings_reject_bad_step_rules(change, message):
     with pytest.raises(ValueError, match=message):
         SQPSettings(**change)
+
+
+def test_lazy_trial_points_change_no_decision_and_save_evaluations(
+    robot, params, shear_path, monkeypatch
+):
+    """Evaluating a trial point's groups cheapest first and stopping once the partial merit (a
+    lower bound) fails the test gives bit-identical plans with fewer constraint evaluations.
+    Each side gets a fresh QP cache: a Clarabel solver updated in place can differ from a fresh
+    one in the last bits, and so would the SQP paths."""
+    from gompst.constraints.collision import CollisionConstraint
+    from gompst.constraints.learned import LearnedSuctionConstraint
+    from gompst.planner.qp import QPCache
+
+    calls = {"n": 0}
+    for cls in (CollisionConstraint, LearnedSuctionConstraint):
+        original = cls.evaluate
+
+        def counted(self, q, qd, qdd, _original=original):
+            calls["n"] += 1
+            return _original(self, q, qd, qdd)
+
+        monkeypatch.setattr(cls, "evaluate", counted)
+    lazy = _plans(robot, params, QPCache(), shear_path)
+    n_lazy, calls["n"] = calls["n"], 0
+    full = _plans(robot, params, QPCache(), shear_path, lazy_trials=False)
+    n_full = calls["n"]
+    for a, b in zip(lazy, full, strict=True):
+        assert a.feasible, a.reason
+        assert (a.motion_time_s, a.qp_solves, a.iterations) == (
+            b.motion_time_s,
+            b.qp_solves,
+            b.iterations,
+        )
+        for name in ("q", "qd", "qdd"):
+            assert np.array_equal(getattr(a.trajectory, name), getattr(b.trajectory, name))
+    assert n_lazy < n_full, (n_lazy, n_full)

@@ -22,6 +22,13 @@ violations):
   drop below ``stall_ratio`` × its value at the start of this penalty level (a local minimum of
   the violation, e.g. an arm threaded through a box): then the horizon is declared infeasible.
 
+Trial points (the QP's step and the backtracking fractions) are evaluated lazily
+(``lazy_trials``): group by group, cheapest first, stopping as soon as the merit of the groups
+evaluated so far (a lower bound of the full merit, since violations are ≥ 0) already fails the
+test. The decisions are exactly those of the full merit. On the six binding plans (d_safe 0.05)
+108 of the 346 evaluations of both groups are trial points rejected on the network's rows
+alone, whose collision query (≈ 2.6 ms, twice the network's) is then skipped.
+
 The QP aims at ``upper − margin`` (the bound tightened by a small margin in the row's units:
 ``linearisation_margin`` = 1e-3, i.e. 1 mm or 1e-3 m/s², unless ``group_margins`` names the
 group: the learned rows are logits and use 0.03, odds × 0.97), so a step lands inside the true
@@ -50,8 +57,9 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -78,7 +86,9 @@ class SQPSettings:
     (the horizon search retries such a failure warm-started, see ``horizon``).
     ``group_margins`` maps a constraint name to its own ``linearisation_margin`` (row units);
     ``extrapolate_window`` is the window of :func:`hopeless_rate` (0: ``stall_window``);
-    ``backtrack_steps`` the fractions of a rejected step tried before the trust box shrinks."""
+    ``backtrack_steps`` the fractions of a rejected step tried before the trust box shrinks;
+    ``lazy_trials`` stops evaluating a trial point's groups once its merit is certain to fail the
+    test (the same decisions, fewer evaluations; False evaluates every group, for comparison)."""
 
     max_iterations: int = 25
     cold_max_iterations: int = 8
@@ -106,6 +116,7 @@ class SQPSettings:
     extrapolate_window: int = 3
     stop_when_feasible: bool = True
     backtrack_steps: tuple[float, ...] = (0.5, 0.25)
+    lazy_trials: bool = True
 
     def __post_init__(self) -> None:
         for name, margin in self.group_margins.items():
@@ -173,12 +184,20 @@ def _split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return x[:, 0:6], x[:, 6:12], x[:, 12:18]
 
 
-def _evaluate(
-    constraints: Sequence[TrajectoryConstraint], x: np.ndarray, jacobian: bool
-) -> list[ConstraintValue]:
-    q, qd, qdd = _split(x)
-    q, qd, qdd = np.ascontiguousarray(q), np.ascontiguousarray(qd), np.ascontiguousarray(qdd)
-    return [c.evaluate(q, qd, qdd) if jacobian else c.values(q, qd, qdd) for c in constraints]
+def _contiguous_parts(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return tuple(np.ascontiguousarray(part) for part in _split(x))
+
+
+def _decrease_below(reference: float, needed: float, merit: float) -> bool:
+    """Whether going from merit ``reference`` to ``merit`` decreases it by less than ``needed``
+    (also for any merit ≥ ``merit``: a lower bound suffices to reject)."""
+    return reference - merit < needed
+
+
+def _ratio_below(reference: float, predicted: float, ratio: float, merit: float) -> bool:
+    """Whether the actual / predicted decrease ratio from ``reference`` to ``merit`` is below
+    ``ratio`` (``predicted`` > 0; also for any merit ≥ ``merit``), in the SQP's own expression."""
+    return (reference - merit) / predicted < ratio
 
 
 def _violation_sum(values: Sequence[ConstraintValue]) -> float:
@@ -228,12 +247,45 @@ def run_sqp(
     def smooth(x: np.ndarray) -> float:
         return 0.5 * weight * float(np.sum(x[:, QDD] ** 2))
 
-    def eval_timed(x: np.ndarray) -> list[ConstraintValue]:
+    group_seconds = [0.0] * len(constraints)  # evaluation time per group, this call
+
+    def eval_group(i: int, parts: tuple[np.ndarray, ...]) -> ConstraintValue:
         t0 = time.perf_counter()
-        vals = _evaluate(constraints, x, jacobian=True)
-        timings["linearise_s"] += time.perf_counter() - t0
-        _check_finite(vals, names)
-        return vals
+        value = constraints[i].evaluate(*parts)
+        dt = time.perf_counter() - t0
+        group_seconds[i] += dt
+        timings["linearise_s"] += dt
+        _check_finite([value], [names[i]])
+        return value
+
+    def eval_timed(x: np.ndarray) -> list[ConstraintValue]:
+        parts = _contiguous_parts(x)
+        return [eval_group(i, parts) for i in range(len(constraints))]
+
+    def eval_trial(
+        x: np.ndarray, rejected: Callable[[float], bool]
+    ) -> tuple[list[ConstraintValue] | None, float | None]:
+        """Values and merit at a trial point, or (None, None) once the point is certain to fail
+        its test: ``rejected(lower)`` for a lower bound ``lower`` of its merit.
+
+        The groups are evaluated cheapest first (by their time so far in this call), and after
+        each the merit is bounded from below by the evaluated violations alone (the others are
+        ≥ 0; floating-point addition and multiplication are monotone, so the bound holds in
+        floating point too and the accept/reject decision is exactly the one the full merit
+        gives). Near the network's boundary most rejected trial points already fail on the
+        cheap group: the collision query, the dearer one, is then skipped."""
+        parts = _contiguous_parts(x)
+        base = smooth(x)
+        sums = [0.0] * len(constraints)
+        vals: list[ConstraintValue | None] = [None] * len(constraints)
+        order = sorted(range(len(constraints)), key=lambda i: group_seconds[i])
+        for done, i in enumerate(order, start=1):
+            vals[i] = eval_group(i, parts)
+            sums[i] = float(np.sum(vals[i].violation))
+            lazy = settings.lazy_trials and done < len(order)
+            if lazy and rejected(base + penalty * float(sum(sums))):
+                return None, None
+        return vals, base + penalty * float(sum(sums))
 
     def solve_timed():
         nonlocal solves
@@ -250,9 +302,9 @@ def run_sqp(
         constraints, so every such point does. Returns (x, values, merit, α) or Nones."""
         for alpha in settings.backtrack_steps:
             x_try = x_ref + alpha * (x_step - x_ref)
-            vals = eval_timed(x_try)
-            merit_try = smooth(x_try) + penalty * _violation_sum(vals)
-            if merit_ref - merit_try >= settings.accept_ratio * alpha * predicted:
+            needed = settings.accept_ratio * alpha * predicted
+            vals, merit_try = eval_trial(x_try, partial(_decrease_below, merit_ref, needed))
+            if vals is not None and merit_ref - merit_try >= needed:
                 return x_try, vals, merit_try, alpha
         return None, None, None, None
 
@@ -318,9 +370,10 @@ def run_sqp(
         )
         converged_model = predicted <= settings.improvement_tol * max(1.0, abs(merit))
         if not converged_model:
-            new_values = eval_timed(sol.x)
-            new_merit = smooth(sol.x) + penalty * _violation_sum(new_values)
-            ratio = (merit - new_merit) / predicted
+            new_values, new_merit = eval_trial(
+                sol.x, partial(_ratio_below, merit, predicted, settings.accept_ratio)
+            )
+            ratio = -np.inf if new_values is None else (merit - new_merit) / predicted
             step_x, alpha = sol.x, 1.0
             if ratio < settings.accept_ratio:
                 step_x, new_values, new_merit, alpha = backtrack(x, sol.x, merit, predicted)
