@@ -4,9 +4,11 @@ This VM's speed drifts by 20 % and more within an hour, so figures measured at d
 not compare; runs that alternate within the same minutes do. The base commit is checked out in a
 temporary ``git worktree`` whose ``data/`` links to this checkout's (trained models, analytic
 fits), and runs with ``PYTHONPATH=<worktree>/src`` under this checkout's interpreter, so both sides
-see the same models, packages and machine. The script must end its output with a JSON summary
-holding ``presets → {median_plan_s}`` (``benchmarks/planner.py`` does). Prints, per preset, the
-median plan time of each run, base first. The worktree is removed afterwards. Not one of
+see the same models, packages and machine. Both sides run the work tree's copy of the script
+(the same harness; a script newer than the base commit works too), which must end its output
+with a JSON summary holding ``presets → {median_plan_s}`` (``benchmarks/planner.py`` and
+``benchmarks/planner_table.py`` do). Prints, per preset, the median plan time of each run, base
+first. The worktree is removed afterwards. Not one of
 ``make bench``'s scripts (it lives below ``benchmarks/``).
 
     .venv/bin/python benchmarks/tools/ab.py --base d42b6b0 [--runs 2]
@@ -27,10 +29,11 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def run_side(tree: Path, script: str, extra: list[str]) -> dict:
-    """One run of ``script`` in ``tree``; its last stdout line is the JSON summary."""
+    """One run of the work tree's ``script`` against ``tree``'s code (its ``src`` and
+    ``params.yaml``); the script's last stdout line is the JSON summary."""
     env = dict(os.environ, PYTHONPATH=str(tree / "src"))
     out = subprocess.run(
-        [sys.executable, script, *extra],
+        [sys.executable, str(REPO / script), *extra],
         cwd=tree,
         env=env,
         check=True,
