@@ -272,6 +272,7 @@ planner:
     backtrack_steps:
     - 0.5
     - 0.25
+    lazy_trials: true
 problem:
   names:
   - transport_0.8m

@@ -29,3 +29,4 @@ sqp:                           # trust region / l1 penalty (gompst.planner.sqp.S
   extrapolate_factor: 2.0      # ... i.e. would need more than this x the iterations left
   extrapolate_window: 3        # ... judged over this many accepted steps
   backtrack_steps: [0.5, 0.25] # fractions of a rejected step tried before the trust box shrinks
+  lazy_trials: true            # trial points: cheapest group first, stop once rejected (same steps)
