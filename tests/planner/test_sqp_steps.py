@@ -117,3 +117,31 @@ def test_lazy_trial_points_change_no_decision_and_save_evaluations(
         for name in ("q", "qd", "qdd"):
             assert np.array_equal(getattr(a.trajectory, name), getattr(b.trajectory, name))
     assert n_lazy < n_full, (n_lazy, n_full)
+
+
+def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(
+    robot, params, shear_path
+):
+    """The same request planned first in a fresh cache and then after other problems (at other
+    masses, same QP structures) gives the bit-identical trajectory: each plan starts its cached
+    QPs from a fresh Clarabel solver, whose scaling comes from that plan's own data."""
+    from gompst.planner.qp import QPCache
+
+    def request(name, mass):
+        problem = load_problem(REPO_ROOT / "conf" / "problem" / "files" / f"{name}.yaml")
+        return PlanRequest(problem, "gompst", mass_kg=mass, model_path=shear_path, d_safe=D_SAFE)
+
+    target = request("transport_0.9m", 1.5)
+    alone = plan(target, robot, params, cache=QPCache())
+    cache = QPCache()
+    for name, mass in (("transport_0.8m", 1.7), ("transport_0.9m", 1.3), ("transport_1.0m", 1.6)):
+        plan(request(name, mass), robot, params, cache=cache)
+    after = plan(target, robot, params, cache=cache)
+    assert cache.compiles > 0 and alone.feasible and after.feasible
+    assert (after.motion_time_s, after.qp_solves, after.iterations) == (
+        alone.motion_time_s,
+        alone.qp_solves,
+        alone.iterations,
+    )
+    for name in ("q", "qd", "qdd"):
+        assert np.array_equal(getattr(after.trajectory, name), getattr(alone.trajectory, name))

@@ -100,6 +100,13 @@ class DirectClarabel:
             self._settings = value
             self._solver = None
 
+    def reset(self) -> None:
+        """Build a fresh Clarabel solver at the next solve. ``DefaultSolver.update`` re-applies the
+        equilibration computed for the solver's first data (Clarabel's ``data_updating.rs``), and
+        on degenerate QPs the solution depends on it in the last digits; a fresh solver's scaling
+        comes from the data it is built with."""
+        self._solver = None
+
     @staticmethod
     def _clarabel_settings(options: dict) -> clarabel.DefaultSettings:
         settings = clarabel.DefaultSettings()

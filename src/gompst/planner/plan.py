@@ -411,6 +411,7 @@ def plan(
     stats = {"iterations": 0, "qp_solves": 0, "compile_s": 0.0, "linearise_s": 0.0, "qp_s": 0.0}
     state: dict[str, Any] = {"qp": None}
     new_qps: list = []
+    used_qps: set[int] = set()  # ids of the cached QPs this plan has used
     cols = [constraint_columns(c) for c in constraints]
     linear_ok = {"min": h_max + 1}  # smallest horizon proven feasible for the linear part
 
@@ -442,6 +443,12 @@ def plan(
         qp.solver_options = settings.solver_options
         if cache.compiles != before:
             new_qps.append(qp)  # compiled during this plan: its compile time is ours
+        if id(qp) not in used_qps:
+            # A solver updated in place keeps the scaling of the first QP it saw, possibly one of
+            # another problem: start this plan's first solve fresh, so that the answer depends on
+            # the request alone, not on what the cache served before (~1.4 ms per structure).
+            used_qps.add(id(qp))
+            qp.reset_solver()
         return qp
 
     def add_stats(res: SQPResult) -> None:

@@ -341,6 +341,14 @@ class TransportQP:
         self._values[param.id] = value
 
     # ------------------------------------------------------------------ solving
+    def reset_solver(self) -> None:
+        """Make the next solve start from a fresh solver (see :meth:`DirectClarabel.reset`): the
+        planner calls this when a plan first uses a cached problem, so that a plan's answer does
+        not depend on the problems the cache served before it (``Problem.solve`` builds a new
+        solver on every call anyway)."""
+        if self._direct is not None:
+            self._direct.reset()
+
     def solve(self) -> QPSolution:
         """Solve with the current parameters. Never raises on solver failure: status says."""
         if self._uses_direct:
