@@ -103,8 +103,9 @@ class DirectClarabel:
     def reset(self) -> None:
         """Build a fresh Clarabel solver at the next solve. ``DefaultSolver.update`` re-applies the
         equilibration computed for the solver's first data (Clarabel's ``data_updating.rs``), and
-        on degenerate QPs the solution depends on it in the last digits; a fresh solver's scaling
-        comes from the data it is built with."""
+        where a QP's optimal set is flat the solution found depends on that scaling (by up to
+        1e-2 on the planner's QPs); a fresh solver's scaling comes from the data it is built
+        with."""
         self._solver = None
 
     @staticmethod

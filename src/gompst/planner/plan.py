@@ -411,7 +411,7 @@ def plan(
     stats = {"iterations": 0, "qp_solves": 0, "compile_s": 0.0, "linearise_s": 0.0, "qp_s": 0.0}
     state: dict[str, Any] = {"qp": None}
     new_qps: list = []
-    used_qps: set[int] = set()  # ids of the cached QPs this plan has used
+    used_qps: dict[int, Any] = {}  # the cached QPs this plan has used, by id (kept alive)
     cols = [constraint_columns(c) for c in constraints]
     linear_ok = {"min": h_max + 1}  # smallest horizon proven feasible for the linear part
 
@@ -447,7 +447,7 @@ def plan(
             # A solver updated in place keeps the scaling of the first QP it saw, possibly one of
             # another problem: start this plan's first solve fresh, so that the answer depends on
             # the request alone, not on what the cache served before (~1.4 ms per structure).
-            used_qps.add(id(qp))
+            used_qps[id(qp)] = qp
             qp.reset_solver()
         return qp
 
