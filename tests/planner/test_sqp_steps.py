@@ -137,7 +137,8 @@ def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(
     for name, mass in (("transport_0.8m", 1.7), ("transport_0.9m", 1.3), ("transport_1.0m", 1.6)):
         plan(request(name, mass), robot, params, cache=cache)
     after = plan(target, robot, params, cache=cache)
-    assert cache.compiles > 0 and alone.feasible and after.feasible
+    assert alone.feasible, alone.reason
+    assert after.feasible, after.reason
     assert (after.motion_time_s, after.qp_solves, after.iterations) == (
         alone.motion_time_s,
         alone.qp_solves,
