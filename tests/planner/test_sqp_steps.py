@@ -119,9 +119,7 @@ def test_lazy_trial_points_change_no_decision_and_save_evaluations(
     assert n_lazy < n_full, (n_lazy, n_full)
 
 
-def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(
-    robot, params, shear_path
-):
+def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(robot, params, shear_path):
     """The same request planned first in a fresh cache and then after other problems (at other
     masses, same QP structures) gives the bit-identical trajectory: each plan starts its cached
     QPs from a fresh Clarabel solver, whose scaling comes from that plan's own data."""
