@@ -12,6 +12,7 @@ import pytest
 from gompst.config import REPO_ROOT
 from gompst.experiments.problems import load_problem
 from gompst.planner.plan import PlannerSettings, PlanRequest, plan
+from gompst.planner.qp import QPCache
 from gompst.planner.sqp import SQPSettings
 from gompst.robot.specific_force import specific_force
 
@@ -27,15 +28,29 @@ def shear_path(tmp_path_factory, shear_model_writer):
     return path
 
 
+def _request(name, model, mass_kg=1.5):
+    problem = load_problem(REPO_ROOT / "conf" / "problem" / "files" / f"{name}.yaml")
+    return PlanRequest(problem, "gompst", mass_kg=mass_kg, model_path=model, d_safe=D_SAFE)
+
+
 def _plans(robot, params, cache, model, **sqp_changes):
     base = PlannerSettings.from_config(params)
     settings = dataclasses.replace(base, sqp=dataclasses.replace(base.sqp, **sqp_changes))
-    out = []
-    for name in PROBLEMS:
-        problem = load_problem(REPO_ROOT / "conf" / "problem" / "files" / f"{name}.yaml")
-        req = PlanRequest(problem, "gompst", mass_kg=1.5, model_path=model, d_safe=D_SAFE)
-        out.append(plan(req, robot, params, cache=cache, settings=settings))
-    return out
+    return [
+        plan(_request(name, model), robot, params, cache=cache, settings=settings)
+        for name in PROBLEMS
+    ]
+
+
+def _assert_same_plan(a, b):
+    """Same motion time, QP solves and iterations, and bit-identical waypoints."""
+    assert (a.motion_time_s, a.qp_solves, a.iterations) == (
+        b.motion_time_s,
+        b.qp_solves,
+        b.iterations,
+    )
+    for name in ("q", "qd", "qdd"):
+        assert np.array_equal(getattr(a.trajectory, name), getattr(b.trajectory, name))
 
 
 def _worst_probability(robot, res, shear_probability):
@@ -88,11 +103,9 @@ def test_lazy_trial_points_change_no_decision_and_save_evaluations(
 ):
     """Evaluating a trial point's groups cheapest first and stopping once the partial merit (a
     lower bound) fails the test gives bit-identical plans with fewer constraint evaluations.
-    Each side gets a fresh QP cache: a Clarabel solver updated in place can differ from a fresh
-    one in the last bits, and so would the SQP paths."""
+    Each side gets its own QP cache, so the two share nothing but the inputs."""
     from gompst.constraints.collision import CollisionConstraint
     from gompst.constraints.learned import LearnedSuctionConstraint
-    from gompst.planner.qp import QPCache
 
     calls = {"n": 0}
     for cls in (CollisionConstraint, LearnedSuctionConstraint):
@@ -109,13 +122,7 @@ def test_lazy_trial_points_change_no_decision_and_save_evaluations(
     n_full = calls["n"]
     for a, b in zip(lazy, full, strict=True):
         assert a.feasible, a.reason
-        assert (a.motion_time_s, a.qp_solves, a.iterations) == (
-            b.motion_time_s,
-            b.qp_solves,
-            b.iterations,
-        )
-        for name in ("q", "qd", "qdd"):
-            assert np.array_equal(getattr(a.trajectory, name), getattr(b.trajectory, name))
+        _assert_same_plan(a, b)
     assert n_lazy < n_full, (n_lazy, n_full)
 
 
@@ -123,24 +130,12 @@ def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(robot, p
     """The same request planned first in a fresh cache and then after other problems (at other
     masses, same QP structures) gives the bit-identical trajectory: each plan starts its cached
     QPs from a fresh Clarabel solver, whose scaling comes from that plan's own data."""
-    from gompst.planner.qp import QPCache
-
-    def request(name, mass):
-        problem = load_problem(REPO_ROOT / "conf" / "problem" / "files" / f"{name}.yaml")
-        return PlanRequest(problem, "gompst", mass_kg=mass, model_path=shear_path, d_safe=D_SAFE)
-
-    target = request("transport_0.9m", 1.5)
+    target = _request("transport_0.9m", shear_path)
     alone = plan(target, robot, params, cache=QPCache())
     cache = QPCache()
     for name, mass in (("transport_0.8m", 1.7), ("transport_0.9m", 1.3), ("transport_1.0m", 1.6)):
-        plan(request(name, mass), robot, params, cache=cache)
+        plan(_request(name, shear_path, mass), robot, params, cache=cache)
     after = plan(target, robot, params, cache=cache)
     assert alone.feasible, alone.reason
     assert after.feasible, after.reason
-    assert (after.motion_time_s, after.qp_solves, after.iterations) == (
-        alone.motion_time_s,
-        alone.qp_solves,
-        alone.iterations,
-    )
-    for name in ("q", "qd", "qdd"):
-        assert np.array_equal(getattr(after.trajectory, name), getattr(alone.trajectory, name))
+    _assert_same_plan(after, alone)
