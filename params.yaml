@@ -1,14 +1,16 @@
 paths:
-  raw: data/raw
-  collect_table: data/collect/lifts.csv
-  interim: data/interim
-  processed: data/processed
-  models: data/models
-  analytic: data/models/analytic
-  plans: data/plans
-  evaluation: data/evaluation
+  raw: data/{regime}/raw
+  collect_table: data/{regime}/collect/lifts.csv
+  interim: data/{regime}/interim
+  processed: data/{regime}/processed
+  models: data/{regime}/models
+  analytic: data/{regime}/models/analytic
+  plans: data/{regime}/plans
+  evaluation: data/{regime}/evaluation
+  results: results/{regime}
   problems: conf/problem/files
-  results: results
+  results_root: results
+  regime_map: data/regime_map
 robot:
   name: ur5
   control_period_s: 0.008
@@ -84,83 +86,165 @@ object:
   - 2.0
   - 2.2
   default_mass_kg: 1.5
-cell:
-  timestep_s: 0.001
-  gravity_m_s2: 9.81
-  p_atm_kpa: 101.325
-  control:
-    command_period_s: 0.008
-    command_delay_periods: 1
-    natural_frequency_rad_s: 40.0
-    damping_ratio: 1.0
-  pneumatics:
-    ejector_vacuum_kpa:
-      nominal: 40.0
-      range:
-      - 38.0
-      - 42.0
-    ejector_flow_nl_min: 9.0
-    manifold_volume_cm3: 12.0
-    cup_volume_cm3: 1.2
-    tube_conductance_nl_min_kpa: 1.0
-    discharge_coefficient: 0.6
-    air_density_kg_m3: 1.2
-    base_leak_mm2:
-      nominal: 0.09
-      range:
-      - 0.075
-      - 0.105
-    max_leak_mm2: 25.0
-  cup:
-    friction_mu:
-      nominal: 0.6
-      range:
-      - 0.5
-      - 0.7
-    axial_stiffness_n_m:
-      nominal: 10000.0
-      range:
-      - 8500.0
-      - 11500.0
-    axial_damping_n_s_m: 60.0
-    shear_stiffness_n_m:
-      nominal: 5000.0
-      range:
-      - 4250.0
-      - 5750.0
-    shear_damping_n_s_m: 30.0
-    seal_compression_mm: 0.6
-    peel_length_mm: 0.2
-    shear_peel_ratio: 0.1
-    peel_time_constant_s: 0.04
-    slip_limit_mm: 0.4
-    slip_leak_mm2_per_mm: 0.5
-  block:
-    placement_offset_mm: 3.0
-    yaw_offset_deg: 3.0
-  sensor:
-    rate_hz: 166.667
-    lag_s: 0.004
-    noise_kpa:
-      nominal: 0.05
-      range:
-      - 0.03
-      - 0.08
-    quantum_kpa: 0.01
-  outcome:
-    separation_mm: 10.0
-    settle_s: 0.25
-  execute:
-    hold_s: 0.5
-  lift:
-    height_m: 0.3
-    v_max_m_s: 1.5
-    hold_s: 0.6
-    start_xyz_m:
-    - 0.6
-    - 0.1
-    - 0.1
-    start_raise_m: 0.1
+cells:
+  paper:
+    timestep_s: 0.001
+    gravity_m_s2: 9.81
+    p_atm_kpa: 101.325
+    control:
+      command_period_s: 0.008
+      command_delay_periods: 1
+      natural_frequency_rad_s: 40.0
+      damping_ratio: 1.0
+    pneumatics:
+      ejector_vacuum_kpa:
+        nominal: 30.0
+        range:
+        - 29.0
+        - 31.0
+      ejector_flow_nl_min: 9.0
+      manifold_volume_cm3: 12.0
+      cup_volume_cm3: 1.2
+      tube_conductance_nl_min_kpa: 1.0
+      discharge_coefficient: 0.6
+      air_density_kg_m3: 1.2
+      base_leak_mm2:
+        nominal: 0.2
+        range:
+        - 0.19
+        - 0.21
+      max_leak_mm2: 25.0
+    cup:
+      friction_mu:
+        nominal: 0.6
+        range:
+        - 0.5
+        - 0.7
+      static_friction_ratio: 1.5
+      restick_time_s: 0.02
+      axial_stiffness_n_m:
+        nominal: 10000.0
+        range:
+        - 8500.0
+        - 11500.0
+      axial_damping_n_s_m: 60.0
+      shear_stiffness_n_m:
+        nominal: 5000.0
+        range:
+        - 4250.0
+        - 5750.0
+      shear_damping_n_s_m: 30.0
+      seal_compression_mm: 0.1
+      peel_length_mm: 0.2
+      shear_peel_ratio: 0.1
+      peel_time_constant_s: 0.04
+      slip_limit_mm: 0.4
+      slip_leak_mm2_per_mm: 0.5
+    block:
+      placement_offset_mm: 3.0
+      yaw_offset_deg: 3.0
+    sensor:
+      rate_hz: 166.667
+      lag_s: 0.004
+      noise_kpa:
+        nominal: 0.05
+        range:
+        - 0.03
+        - 0.08
+      quantum_kpa: 0.01
+    outcome:
+      separation_mm: 10.0
+      settle_s: 0.25
+    execute:
+      hold_s: 0.5
+    lift:
+      height_m: 0.3
+      v_max_m_s: 1.5
+      hold_s: 0.6
+      start_xyz_m:
+      - 0.6
+      - 0.1
+      - 0.1
+      start_raise_m: 0.1
+  strong:
+    timestep_s: 0.001
+    gravity_m_s2: 9.81
+    p_atm_kpa: 101.325
+    control:
+      command_period_s: 0.008
+      command_delay_periods: 1
+      natural_frequency_rad_s: 40.0
+      damping_ratio: 1.0
+    pneumatics:
+      ejector_vacuum_kpa:
+        nominal: 40.0
+        range:
+        - 38.0
+        - 42.0
+      ejector_flow_nl_min: 9.0
+      manifold_volume_cm3: 12.0
+      cup_volume_cm3: 1.2
+      tube_conductance_nl_min_kpa: 1.0
+      discharge_coefficient: 0.6
+      air_density_kg_m3: 1.2
+      base_leak_mm2:
+        nominal: 0.09
+        range:
+        - 0.075
+        - 0.105
+      max_leak_mm2: 25.0
+    cup:
+      friction_mu:
+        nominal: 0.6
+        range:
+        - 0.5
+        - 0.7
+      static_friction_ratio: 1.0
+      restick_time_s: 0.02
+      axial_stiffness_n_m:
+        nominal: 10000.0
+        range:
+        - 8500.0
+        - 11500.0
+      axial_damping_n_s_m: 60.0
+      shear_stiffness_n_m:
+        nominal: 5000.0
+        range:
+        - 4250.0
+        - 5750.0
+      shear_damping_n_s_m: 30.0
+      seal_compression_mm: 0.6
+      peel_length_mm: 0.2
+      shear_peel_ratio: 0.1
+      peel_time_constant_s: 0.04
+      slip_limit_mm: 0.4
+      slip_leak_mm2_per_mm: 0.5
+    block:
+      placement_offset_mm: 3.0
+      yaw_offset_deg: 3.0
+    sensor:
+      rate_hz: 166.667
+      lag_s: 0.004
+      noise_kpa:
+        nominal: 0.05
+        range:
+        - 0.03
+        - 0.08
+      quantum_kpa: 0.01
+    outcome:
+      separation_mm: 10.0
+      settle_s: 0.25
+    execute:
+      hold_s: 0.5
+    lift:
+      height_m: 0.3
+      v_max_m_s: 1.5
+      hold_s: 0.6
+      start_xyz_m:
+      - 0.6
+      - 0.1
+      - 0.1
+      start_raise_m: 0.1
 collect:
   masses_kg:
   - 1.3
@@ -190,7 +274,7 @@ ingest:
   joint_rate_hz: 125.0
   pressure_rate_hz: 167.0
   raw_roots:
-  - data/raw
+  - data/{regime}/raw
   savgol_window: 5
   savgol_polyorder: 3
   diff_source: qd
@@ -229,6 +313,7 @@ model:
   validation_fraction: 0.15
   threads: 1
   analytic:
+    vacuum: logs
     theta_max_deg: 120.0
     n_theta: 121
     a_grid_max_m_s2: 150.0
@@ -306,6 +391,9 @@ problem:
     via_clearance_m: 0.05
 experiment_name: paper
 experiment:
+  regimes:
+  - paper
+  - strong
   problems:
   - transport_0.8m
   - transport_0.9m
@@ -358,6 +446,54 @@ experiment:
     - 2.2
     problems:
     - transport_0.9m
+  cell_targets:
+    trials: 5
+    seed: 7
+    hold_s: 10.0
+    hold_masses_kg:
+    - 1.3
+    - 1.5
+    - 1.7
+    - 2.0
+    randomised_cells: 8
+    slow_ratios:
+      1.3: 1.7
+      1.5: 2.09
+      1.6: 2.09
+      1.7: 3.29
+    drop_at_least: 0.8
+    hold_at_least: 0.9
+  regime_map:
+    from: paper
+    to: strong
+    levels: 5
+    overrides:
+      collect:
+        passes: 1
+        grasp_angles_deg:
+        - 0
+        - 45
+        - 90
+      label:
+        h_values:
+        - 6
+      model:
+        architectures:
+        - 64x64
+      experiment:
+        masses_kg:
+        - 1.3
+        - 1.5
+        - 1.7
+        baselines:
+        - jgomp
+        - gompfit-multimodal
+        gompst_variants:
+        - h: 6
+          d_safe: 0.05
+        - h: 6
+          d_safe: 0.5
+        trials: 3
   example:
     problem: transport_0.8m
     mass_kg: 1.5

@@ -5,7 +5,9 @@ defaults:
   - robot: ur5
   - gripper: four_cup
   - object: steel_block
-  - cell: nominal
+  # one virtual cell per regime (experiment.regimes runs them; conf/cell/<name>.yaml each)
+  - cell@cells.paper: paper
+  - cell@cells.strong: strong
   - collect: boundary_search
   - ingest: default
   - label: default

@@ -1,7 +1,12 @@
 """DVC stage ``analytic``: the GOMP-FIT unimodal and multimodal suction models (paper §4.4).
 
-Reads only the datasheet groups of ``params.yaml`` (``gripper``, ``object``; never ``cell``) and
-``model.analytic``. For every mass of ``object.all_masses_kg`` solves the rigid-cup model on a
+Reads only the datasheet groups of ``params.yaml`` (``gripper``, ``object``; never ``cell``),
+``model.analytic`` and, with ``model.analytic.vacuum: logs`` (the default), the per-lift
+detection table ``<paths.processed>/lifts.csv`` of ``label``: the cup vacuum of the models is
+then the static level the pressure sensor read at rest in the collected logs (median over the
+grasped lifts), as a lab would measure it, not the datasheet's ``gripper.vacuum_kpa_gauge``
+(``vacuum: datasheet``); μ and the geometry stay datasheet values. For every mass of
+``object.all_masses_kg`` solves the rigid-cup model on a
 (θ, ‖s‖) grid (:func:`gompst.constraints.multimodal_model.fit_multimodal`) and writes
 ``<paths.analytic>/analytic.json`` (the planner's file), ``<paths.results>/models/analytic.json``
 (the same numbers, committed) and ``<paths.results>/models/a_v_theta.png``.
@@ -20,8 +25,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 
-from gompst.config import get, get_float, get_int, load_params
+from gompst.config import HEADLINE, ConfigError, get, get_float, get_int, load_params
 from gompst.constraints.analytic import save_analytic_models
 from gompst.constraints.multimodal_model import (
     SuctionDatasheet,
@@ -29,6 +35,7 @@ from gompst.constraints.multimodal_model import (
     load_vectors,
     solve_quasi_static,
 )
+from gompst.data.label import StaticVacuum
 from gompst.io import atomic_path
 
 log = logging.getLogger("stages.analytic")
@@ -80,10 +87,26 @@ def plot_a_v_theta(sheet: SuctionDatasheet, fits, path: Path, show_mass: float) 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml", help="composed parameter file")
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
-    sheet = SuctionDatasheet.from_config(params.gripper, params.object)
+    params = load_params(args.params, regime=args.regime)
+    datasheet = SuctionDatasheet.from_config(params.gripper, params.object)
+    vacuum_source = get(params, "model.analytic.vacuum", str)
+    measured = None
+    if vacuum_source == "logs":
+        lifts_csv = Path(get(params, "paths.processed", str)) / "lifts.csv"
+        measured = StaticVacuum.from_detections(pd.read_csv(lifts_csv), str(lifts_csv))
+        sheet = datasheet.with_vacuum(measured.median_kpa)
+    elif vacuum_source == "datasheet":
+        sheet = datasheet
+    else:
+        raise ConfigError(
+            "config key 'model.analytic.vacuum' must be 'logs' or 'datasheet', "
+            f"got {vacuum_source!r}"
+        )
     masses = [float(m) for m in get(params, "object.all_masses_kg", list)]
     kw = {
         "theta_max_deg": get_float(params, "model.analytic.theta_max_deg", 1.0, 180.0),
@@ -100,6 +123,9 @@ def main(argv: list[str] | None = None) -> int:
         "n_cups": sheet.n_cups,
         "friction_mu": sheet.friction_mu,
         "vacuum_kpa_gauge": sheet.vacuum_kpa_gauge,
+        "vacuum_source": vacuum_source,
+        "datasheet_vacuum_kpa_gauge": datasheet.vacuum_kpa_gauge,
+        "measured_static_vacuum_kpa": None if measured is None else measured.to_json(),
         "cup_area_m2": sheet.cup_area_m2,
         "grid": kw,
     }

@@ -33,7 +33,7 @@ from gompst.cell.calibration import (
     static_hold,
 )
 from gompst.cell.lift import LiftRequest, LiftRunner
-from gompst.config import load_params
+from gompst.config import HEADLINE, load_params
 from gompst.io import atomic_path, atomic_write_json
 from gompst.robot.model import load_robot
 
@@ -386,11 +386,14 @@ def seeds(runner: LiftRunner, out_dir: Path, n: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", type=Path, default=Path("params.yaml"))
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="short holds, coarse boundary")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
+    params = load_params(args.params, regime=args.regime)
     out_dir = args.out or Path(params.paths.results) / "cell"
     out_dir.mkdir(parents=True, exist_ok=True)
     robot = load_robot(params.robot, params.gripper)

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from gompst.cell.lift import LiftRequest, LiftRunner
-from gompst.config import load_params
+from gompst.config import HEADLINE, load_params
 from gompst.data.ingest import IngestConfig, ingest_directories
 from gompst.data.label import LossDetector, detect_all, detection_accuracy
 from gompst.io import atomic_write_json
@@ -63,11 +63,14 @@ def requests(per_cell: int, rng: np.random.Generator) -> list[LiftRequest]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", type=Path, default=Path("params.yaml"))
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--lifts-per-cell", type=int, default=len(FACTORS))
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
+    params = load_params(args.params, regime=args.regime)
     out_dir = args.out or Path(params.paths.results) / "cell"
     robot = load_robot_from_params(params)
     runner = LiftRunner.from_params(robot, params)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from gompst.config import get, load_params
+from gompst.config import HEADLINE, get, load_params
 from gompst.data.collect import CollectConfig, collect_and_record, plot_grid
 from gompst.io import atomic_directory, atomic_path, atomic_write_json
 
@@ -25,10 +25,13 @@ log = logging.getLogger("stages.collect")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml", help="composed parameter file")
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     parser.add_argument("--workers", type=int, default=None, help="override collect.workers")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
+    params = load_params(args.params, regime=args.regime)
     cfg = CollectConfig.from_config(params.collect, seed=get(params, "collect.seed", int))
     if args.workers is not None:
         cfg = CollectConfig(**{**cfg.__dict__, "workers": args.workers})

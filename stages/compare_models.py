@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gompst.config import get, get_float, load_params
+from gompst.config import HEADLINE, get, get_float, load_params
 from gompst.constraints.analytic import load_analytic_models, multimodal_ratio
 from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
 from gompst.io import atomic_path, atomic_write_json, atomic_write_text
@@ -120,15 +120,17 @@ def plot_reliability(curves: dict[str, object], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml", help="composed parameter file")
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
+    params = load_params(args.params, regime=args.regime)
     processed = Path(get(params, "paths.processed", str))
     models_dir = Path(get(params, "paths.models", str))
     results = Path(get(params, "paths.results", str)) / "models"
     h_values = [int(h) for h in get(params, "label.h_values", list)]
     t_step = get_float(params, "label.t_step_s", minimum=1e-4)
-    sheet = SuctionDatasheet.from_config(params.gripper, params.object)
     grid_kw = {
         "theta_max_deg": get_float(params, "model.analytic.theta_max_deg"),
         "n_theta": int(get(params, "model.analytic.n_theta", int)),
@@ -138,6 +140,10 @@ def main(argv: list[str] | None = None) -> int:
         "order": int(get(params, "model.analytic.poly_order", int)),
     }
     analytic = load_analytic_models(Path(get(params, "paths.analytic", str)) / "analytic.json")
+    # the analytic models' own vacuum (the stage `analytic` may have measured it from the logs)
+    sheet = SuctionDatasheet.from_config(params.gripper, params.object).with_vacuum(
+        float(analytic.source["vacuum_kpa_gauge"])
+    )
 
     tests = {}
     for h in h_values:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from gompst.config import get, get_int, load_params
+from gompst.config import HEADLINE, get, get_int, load_params
 from gompst.experiments.cases import build_cases
 from gompst.experiments.evaluate import evaluate_all, evaluation_tasks, write_table
 from gompst.io import atomic_write_json
@@ -28,10 +28,13 @@ logger = logging.getLogger("stages.evaluate")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml")
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     start = time.perf_counter()
-    cfg = load_params(args.params)
+    cfg = load_params(args.params, regime=args.regime)
     cases = build_cases(cfg)
     plans = pd.read_csv(Path(get(cfg, "paths.plans", str)) / "table.csv")
     tasks = evaluation_tasks(cases.evaluations, plans)

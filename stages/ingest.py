@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-from gompst.config import get, load_params
+from gompst.config import HEADLINE, get, load_params
 from gompst.data.ingest import IngestConfig, filter_sweep, ingest_directories, write_interim
 from gompst.io import atomic_write_json
 from gompst.robot.model import load_robot_from_params
@@ -25,6 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml", help="composed parameter file")
     parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
+    parser.add_argument(
         "--filter-sweep",
         action="store_true",
         help="only print the differentiation error of several Savitzky-Golay settings on the "
@@ -32,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
+    params = load_params(args.params, regime=args.regime)
     robot = load_robot_from_params(params)
     cfg = IngestConfig.from_config(params.ingest, robot_name=str(get(params, "robot.name", str)))
     roots = [Path(r) for r in get(params, "ingest.raw_roots", list)]

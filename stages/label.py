@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gompst.config import get, get_float, load_params
+from gompst.config import HEADLINE, get, get_float, load_params
 from gompst.data.augment import AugmentConfig
 from gompst.data.label import LossDetector, detection_accuracy, label_dataset, summary_counts
 from gompst.io import atomic_path, atomic_write_json
@@ -27,9 +27,12 @@ log = logging.getLogger("stages.label")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml", help="composed parameter file")
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
+    params = load_params(args.params, regime=args.regime)
     interim = Path(get(params, "paths.interim", str))
     processed = Path(get(params, "paths.processed", str))
     results = Path(get(params, "paths.results", str)) / "data"

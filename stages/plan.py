@@ -16,7 +16,7 @@ import logging
 import time
 from pathlib import Path
 
-from gompst.config import get, get_int, load_params
+from gompst.config import HEADLINE, get, get_int, load_params
 from gompst.experiments.cases import build_cases
 from gompst.experiments.evaluate import write_table
 from gompst.experiments.planning import plan_all
@@ -29,10 +29,13 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kind", choices=("table", "grid"), required=True)
     parser.add_argument("--params", default="params.yaml")
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     start = time.perf_counter()
-    cfg = load_params(args.params)
+    cfg = load_params(args.params, regime=args.regime)
     cases = build_cases(cfg)
     todo = cases.table_plans if args.kind == "table" else cases.grid_plans
     plans_dir = Path(get(cfg, "paths.plans", str))

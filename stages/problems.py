@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     params = load_params(args.params)
     robot = load_robot(params.robot, params.gripper)
     problems = load_problem_set(params, REPO_ROOT, robot)
-    out = args.out or Path(get(params, "paths.results", str)) / "problems" / "problems.png"
+    out = args.out or Path(get(params, "paths.results_root", str)) / "problems" / "problems.png"
     draw_problems(robot, problems, out)
     log.info("wrote %s", out)
     return 0

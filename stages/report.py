@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gompst.config import get, get_float, load_params
+from gompst.config import HEADLINE, get, get_float, load_params
 from gompst.experiments import figures
 from gompst.experiments.cases import ExperimentCases, Variant, build_cases, model_path
 from gompst.experiments.report import (
@@ -94,6 +94,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
+    parser.add_argument(
         "--update-readme",
         type=Path,
         metavar="README",
@@ -102,7 +105,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--stage-times", type=Path, help="with --update-readme: stage times JSON")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    cfg = load_params(args.params)
+    cfg = load_params(args.params, regime=args.regime)
     if args.update_readme is not None:
         update_readme(args.update_readme, Path(get(cfg, "paths.results", str)), args.stage_times)
         return

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import torch
 
-from gompst.config import get, get_float, get_int, load_params
+from gompst.config import HEADLINE, get, get_float, get_int, load_params
 from gompst.io import atomic_write_json, atomic_write_text
 from gompst.learn.metrics import json_safe
 from gompst.learn.modelfile import load_model
@@ -119,6 +119,9 @@ def run_select(params, h: int) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--params", default="params.yaml", help="composed parameter file")
+    parser.add_argument(
+        "--regime", default=HEADLINE, help="regime of experiment.regimes (default: headline)"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     p_train = sub.add_parser("train", help="train one (h, architecture) of the sweep")
     p_train.add_argument("--h", type=int, required=True)
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     p_select.add_argument("--h", type=int, required=True)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params)
+    params = load_params(args.params, regime=args.regime)
     if args.command == "train":
         return run_train(params, args.h, args.arch)
     return run_select(params, args.h)

@@ -5,6 +5,7 @@ experiment_name: tiny
 # One problem, one mass, the headline GOMP-ST (planner.h, planner.d_safe) against the baselines,
 # a 2 x 2 suction grid and 2 trials per trajectory. Other groups add their tiny keys below.
 experiment:
+  regimes: [paper, strong]
   problems: [transport_0.8m]
   masses_kg: [1.5]
   baselines: [jgomp, gompfit-unimodal, gompfit-multimodal]
@@ -17,6 +18,22 @@ experiment:
     d_safe: [0.05, 0.95]
     masses_kg: [1.3, 1.7]
     problems: [transport_0.8m]
+  cell_targets:
+    trials: 1
+    seed: 7
+    hold_s: 1.0
+    hold_masses_kg: [2.0]
+    randomised_cells: 2
+    slow_ratios: {1.7: 3.29}
+    drop_at_least: 0.8
+    hold_at_least: 0.9
+  regime_map:
+    from: paper
+    to: strong
+    levels: 2
+    overrides:
+      label: {h_values: [6]}
+      experiment: {baselines: [jgomp], gompst_variants: [], trials: 1}
   example:
     problem: transport_0.8m
     mass_kg: 1.5

@@ -13,6 +13,9 @@ threads: 1                 # torch intra-op threads of the training stage
 # `select_model@h` copies, per h, the architecture with the lowest validation loss to
 # {paths.models}/h{h}/model.pt, the file the planner uses (never chosen on the test split).
 analytic:
+  vacuum: logs             # the models' cup vacuum: "logs" = the static level the pressure sensor
+                           # read at rest in the collected lifts (as a lab would feed them), or
+                           # "datasheet" = gripper.vacuum_kpa_gauge
   theta_max_deg: 120.0     # fit range of p(theta); the constraint holds p constant beyond it
   n_theta: 121
   a_grid_max_m_s2: 150.0   # magnitude grid of the boundary search

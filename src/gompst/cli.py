@@ -36,13 +36,17 @@ class CommandResult:
 Handler = Callable[[argparse.Namespace], CommandResult]
 
 
-def load_params_or_bad_input(path: Path | None):
-    """The composed params (``params.yaml`` of the repository if ``path`` is None); a
+def load_params_or_bad_input(path: Path | None, regime: str | None = None):
+    """The composed params (``params.yaml`` of the repository if ``path`` is None) as the view
+    of ``regime`` (None: the headline regime, see :func:`gompst.config.regime_view`); a
     configuration error becomes :class:`BadInput` (exit 2)."""
-    from gompst.config import REPO_ROOT, ConfigError, load_params
+    from gompst.config import HEADLINE, REPO_ROOT, ConfigError, load_params
 
     try:
-        return load_params(path if path is not None else REPO_ROOT / "params.yaml")
+        return load_params(
+            path if path is not None else REPO_ROOT / "params.yaml",
+            regime=HEADLINE if regime is None else regime,
+        )
     except ConfigError as exc:
         raise BadInput(str(exc)) from None
 

@@ -3,6 +3,13 @@
 Stages never use ``@hydra.main`` (DVC composes ``conf/`` itself on ``dvc exp run`` and overwrites
 ``params.yaml``); they call :func:`load_params`. :func:`compose_params` reproduces DVC's
 composition so a test can check that ``params.yaml`` and ``conf/`` never drift.
+
+**Regimes.** The composed parameters hold one virtual cell per regime (``cells.<name>``, a file
+of ``conf/cell/`` each) and the regimes the experiment runs (``experiment.regimes``; the first is
+the headline). Every stage and command works on one regime: :func:`regime_view` (applied by
+:func:`load_params`) puts that regime's cell at ``cell``, its name at ``regime``, and replaces
+``{regime}`` in every string value by the name, so ``paths.raw: data/{regime}/raw`` becomes
+``data/paper/raw``. ``dvc.yaml`` spells the same folders with ``${item}``.
 """
 
 from __future__ import annotations
@@ -39,14 +46,76 @@ def write_params(path: Path, overrides: Sequence[str] = ()) -> None:
     atomic_write_text(path, OmegaConf.to_yaml(OmegaConf.create(compose_params(overrides))))
 
 
-def load_params(path: Path | str = "params.yaml") -> DictConfig:
-    """Load a composed ``params.yaml`` (read-only)."""
+HEADLINE = "headline"  # ``regime`` argument: the experiment's first regime
+REGIME_TOKEN = "{regime}"
+
+
+def regimes(cfg: DictConfig | dict[str, Any]) -> list[str]:
+    """The regimes of ``experiment.regimes`` (the first is the headline); each must have a cell
+    in ``cells``. Raises :class:`ConfigError` naming the key."""
+    cfg = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
+    names = get(cfg, "experiment.regimes", list)
+    cells = OmegaConf.select(cfg, "cells")
+    if not names or not all(isinstance(n, str) and n for n in names):
+        raise ConfigError(
+            f"config key 'experiment.regimes' must be a non-empty list of names, got {names}"
+        )
+    if not isinstance(cells, DictConfig):
+        raise ConfigError("config key 'cells' is missing (one cell per regime, conf/cell/<name>)")
+    missing = [n for n in names if n not in cells]
+    if missing:
+        raise ConfigError(
+            f"config key 'experiment.regimes' names {missing}, which have no cell in 'cells' "
+            f"(have {sorted(cells)})"
+        )
+    return list(names)
+
+
+def _substitute(node: Any, regime: str) -> Any:
+    if isinstance(node, dict):
+        return {k: _substitute(v, regime) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_substitute(v, regime) for v in node]
+    if isinstance(node, str):
+        return node.replace(REGIME_TOKEN, regime)
+    return node
+
+
+def regime_view(cfg: DictConfig | dict[str, Any], regime: str = HEADLINE) -> DictConfig:
+    """The parameters of one regime: ``cell`` = ``cells.<regime>``, ``regime`` = its name,
+    ``{regime}`` replaced in every string value, ``cells`` dropped (a stage sees only its own
+    regime's cell). ``regime`` may be any key of ``cells`` (the regime map adds its levels
+    there); :data:`HEADLINE` is the first of ``experiment.regimes``. Read-only result."""
+    plain = OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else dict(cfg)
+    names = regimes(plain)
+    name = names[0] if regime == HEADLINE else regime
+    cells = plain.get("cells") or {}
+    if name not in cells:
+        raise ConfigError(f"regime '{name}' has no cell in 'cells' (have {sorted(cells)})")
+    view = _substitute({k: v for k, v in plain.items() if k != "cells"}, name)
+    view["cell"] = cells[name]
+    view["regime"] = name
+    out = OmegaConf.create(view)
+    OmegaConf.set_readonly(out, True)
+    return out
+
+
+def load_params(path: Path | str = "params.yaml", regime: str | None = HEADLINE) -> DictConfig:
+    """Load a composed ``params.yaml`` (read-only) as the view of ``regime``
+    (:func:`regime_view`; default the headline regime; ``None``: the file as it is, all
+    regimes' cells under ``cells``). A file without ``cells`` (a single cell at ``cell``, e.g.
+    written by hand) is returned as it is whatever ``regime`` says."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: parameter file not found (run `dvc exp run` or compose conf/)")
     cfg = OmegaConf.load(path)
     if not isinstance(cfg, DictConfig):
         raise ConfigError(f"{path}: expected a mapping at the top level")
+    if regime is not None and "cells" in cfg:
+        try:
+            return regime_view(cfg, regime)
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
     OmegaConf.set_readonly(cfg, True)
     return cfg
 

@@ -9,9 +9,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from omegaconf import OmegaConf
 
-from gompst.config import REPO_ROOT, compose_params
+from gompst.config import REPO_ROOT, compose_params, regime_view
 from gompst.experiments.make_problems import generate_all
 from gompst.experiments.problems import (
     JointGoal,
@@ -29,7 +28,7 @@ SEPARATIONS = {"transport_0.8m": 0.8, "transport_0.9m": 0.9, "transport_1.0m": 1
 
 @pytest.fixture(scope="module")
 def params():
-    return OmegaConf.create(compose_params())
+    return regime_view(compose_params())
 
 
 @pytest.fixture(scope="module")

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import pytest
-from omegaconf import OmegaConf
 
-from gompst.config import compose_params
+from gompst.config import compose_params, regime_view
 from gompst.robot.model import RobotModel, load_robot
 
 
 @pytest.fixture(scope="session")
 def params():
-    return OmegaConf.create(compose_params())
+    return regime_view(compose_params())
 
 
 @pytest.fixture(scope="session")

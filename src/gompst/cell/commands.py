@@ -28,6 +28,9 @@ from gompst.cli import (
 __all__ = ["register", "run_execute", "run_lift_command"]
 
 
+REGIME_HELP = "the cell's regime (conf/cell/<name>; default: the first of experiment.regimes)"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "lift", help="one vertical lift in the virtual cell", description="One lift in the cell."
@@ -39,6 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="trial seed (randomisation, noise)")
     p.add_argument("--log-dir", type=Path, default=None, help="write the raw log under DIR")
     p.add_argument("--params", type=Path, default=None, help="params.yaml (default: the repo's)")
+    p.add_argument("--regime", default=None, help=REGIME_HELP)
     p.set_defaults(handler=run_lift_command)
 
     e = subparsers.add_parser(
@@ -52,6 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--trials", type=int, default=5, help="number of trials")
     e.add_argument("--seed", type=int, default=0, help="base seed")
     e.add_argument("--params", type=Path, default=None, help="params.yaml (default: the repo's)")
+    e.add_argument("--regime", default=None, help=REGIME_HELP)
     e.set_defaults(handler=run_execute)
 
 
@@ -69,7 +74,7 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
     from gompst.cell.lift import CellInputError, LiftRequest, LiftRunner
     from gompst.config import ConfigError
 
-    params = load_params_or_bad_input(args.params)
+    params = load_params_or_bad_input(args.params, args.regime)
     request = LiftRequest(
         mass_kg=args.mass,
         grasp_angle_deg=args.angle_deg,
@@ -103,7 +108,7 @@ def run_execute(args: argparse.Namespace) -> CommandResult:
     from gompst.config import ConfigError
     from gompst.planner.trajectory import Trajectory, TrajectoryFileError
 
-    params = load_params_or_bad_input(args.params)
+    params = load_params_or_bad_input(args.params, args.regime)
     problem = load_problem_or_bad_input(args.problem)
     try:
         traj = Trajectory.load(args.traj)

@@ -51,7 +51,9 @@ class TrialPhysics:
     air_density_kg_m3: float
     base_leak_m2: float
     max_leak_m2: float
-    friction_mu: float
+    friction_mu: float  # kinetic (sliding) coefficient
+    static_friction_ratio: float  # static / kinetic coefficient (>= 1)
+    restick_time_s: float  # no-slip time after which a sliding lip has its static friction back
     axial_stiffness_n_m: float
     axial_damping_n_s_m: float
     shear_stiffness_n_m: float
@@ -126,6 +128,16 @@ def _randomised(cfg: Any, key: str) -> Randomised:
     return Randomised(nominal, low, high)
 
 
+def _friction_ratio(cfg: Any) -> float:
+    ratio = _num(cfg, "cup.static_friction_ratio")
+    if ratio < 1.0:
+        raise ConfigError(
+            f"config key 'cell.cup.static_friction_ratio' must be >= 1 (static friction is never "
+            f"below kinetic), got {ratio}"
+        )
+    return ratio
+
+
 @dataclass(frozen=True)
 class CellParams:
     """The validated ``cell`` config group (config units: kPa, mm, cm³, NL/min as commented)."""
@@ -147,6 +159,8 @@ class CellParams:
     base_leak_mm2: Randomised
     max_leak_mm2: float
     friction_mu: Randomised
+    static_friction_ratio: float
+    restick_time_s: float
     axial_stiffness_n_m: Randomised
     axial_damping_n_s_m: float
     shear_stiffness_n_m: Randomised
@@ -207,6 +221,8 @@ class CellParams:
             base_leak_mm2=_randomised(cfg, "pneumatics.base_leak_mm2"),
             max_leak_mm2=_num(cfg, "pneumatics.max_leak_mm2"),
             friction_mu=_randomised(cfg, "cup.friction_mu"),
+            static_friction_ratio=_friction_ratio(cfg),
+            restick_time_s=_num(cfg, "cup.restick_time_s"),
             axial_stiffness_n_m=_randomised(cfg, "cup.axial_stiffness_n_m"),
             axial_damping_n_s_m=_num(cfg, "cup.axial_damping_n_s_m", allow_zero=True),
             shear_stiffness_n_m=_randomised(cfg, "cup.shear_stiffness_n_m"),
@@ -258,6 +274,8 @@ class CellParams:
             base_leak_m2=draw["base_leak_mm2"] * mm2,
             max_leak_m2=self.max_leak_mm2 * mm2,
             friction_mu=draw["friction_mu"],
+            static_friction_ratio=self.static_friction_ratio,
+            restick_time_s=self.restick_time_s,
             axial_stiffness_n_m=draw["axial_stiffness_n_m"],
             axial_damping_n_s_m=self.axial_damping_n_s_m,
             shear_stiffness_n_m=draw["shear_stiffness_n_m"],

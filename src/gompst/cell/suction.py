@@ -11,7 +11,12 @@ Per cup ``i`` (arrays have a leading axis of 4):
   Axial force on the block along tool +z: ``N_i − F_i``.
 * **Lip (shear) and friction.** Elasto-plastic bristle: ``f_t = −k_s e − c_s ė`` with elastic
   deflection ``e = δ_t − s_i`` (``s_i`` the accumulated slip, m); ``|f_t| ≤ μ N_i``; beyond it
-  the lip slides and ``s_i`` moves so that ``|k_s e| = μ N_i``.
+  the lip slides and ``s_i`` moves so that ``|k_s e| = μ N_i``. A sticking lip has the static
+  coefficient ``r_s μ`` (``r_s`` = ``static_friction_ratio`` ≥ 1, elastomer on steel: static
+  friction well above kinetic); from the step it slides it has the kinetic ``μ``, and it gets the
+  static coefficient back only after ``t_restick`` without slip. So a short peak that breaks
+  the static friction leaves the lip sliding at a lower load (a slide, once started, goes on),
+  while a slower load of the same size that never breaks it holds. ``r_s = 1`` is pure Coulomb.
 * **Seal.** Leak area ``A_i = A_0 + P_i`` (capped; fully open when the lip leaves the face).
   Below the seal limit ``u_seal`` (axial stretch past the limit) the interface leak grows
   exponentially as the lip unloads — rubber-seal leakage falls exponentially with contact
@@ -58,6 +63,7 @@ class SuctionState:
     peel_area: np.ndarray  # (4,) m², leak area opened by lip peel (lags the peel excess)
     delta_prev: np.ndarray | None = None  # (4, 3) last deflection (tool frame), m
     slip_mag: np.ndarray | None = None  # (4,) |slip|, m (None until the first slip)
+    since_slip: np.ndarray | None = None  # (4,) s since the lip last slid (None: never slid)
 
     def copy(self) -> SuctionState:
         return SuctionState(
@@ -71,6 +77,7 @@ class SuctionState:
             self.peel_area.copy(),
             None if self.delta_prev is None else self.delta_prev.copy(),
             None if self.slip_mag is None else self.slip_mag.copy(),
+            None if self.since_slip is None else self.since_slip.copy(),
         )
 
 
@@ -100,6 +107,19 @@ class SuctionModel:
         self._ks_neg = -physics.shear_stiffness_n_m
         self._tilt = physics.shear_peel_ratio / physics.shear_stiffness_n_m
         self._inv_peel = 1.0 / physics.peel_length_m
+        # pure Coulomb (ratio 1) keeps the single-coefficient arithmetic of the strong cell
+        self._stick_slip = physics.static_friction_ratio > 1.0
+
+    def _friction_limit(self, state: SuctionState, n: np.ndarray, dt: float) -> np.ndarray:
+        """(4,) friction limit (N): static ``r_s μ N`` for a sticking lip, kinetic ``μ N`` within
+        ``t_restick`` of its last slip."""
+        mu = self.ph.friction_mu
+        if not self._stick_slip:
+            return mu * n
+        if state.since_slip is None:
+            state.since_slip = np.full(4, np.inf)
+        sticking = state.since_slip >= self.ph.restick_time_s
+        return np.where(sticking, mu * self.ph.static_friction_ratio, mu) * n
 
     def _peel_alpha(self, dt: float) -> float:
         if dt != self._peel_cache[0]:
@@ -199,9 +219,11 @@ class SuctionModel:
         # shear bristle + Coulomb limit: f_t = -k_s e - c_s ė with e = δ_t - slip
         ft = self._ks_neg * (delta[:, :2] - state.slip) - ph.shear_damping_n_s_m * rate[:, :2]
         mag = np.sqrt(ft[:, 0] ** 2 + ft[:, 1] ** 2)
-        limit = ph.friction_mu * n
-        if (mag > limit).any():
-            sliding = mag > limit
+        limit = self._friction_limit(state, n, dt)
+        sliding = mag > limit
+        if self._stick_slip:
+            state.since_slip = np.where(sliding, 0.0, state.since_slip + dt)
+        if sliding.any():
             scale = np.where(sliding, limit / np.maximum(mag, 1e-12), 1.0)
             ft *= scale[:, None]
             mag = np.minimum(mag, limit)

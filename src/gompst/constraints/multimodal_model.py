@@ -24,7 +24,7 @@ otherwise it fails by force imbalance (Σα < 0), moment imbalance (some α_i < 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -74,6 +74,13 @@ class SuctionDatasheet:
             footprint_m=(footprint[0], footprint[1]),
             density_kg_m3=density,
         )
+
+    def with_vacuum(self, vacuum_kpa_gauge: float) -> SuctionDatasheet:
+        """The same gripper at another vacuum (kPa gauge, > 0): e.g. the level a lab's pressure
+        sensor reads at rest instead of the datasheet's."""
+        if not (np.isfinite(vacuum_kpa_gauge) and vacuum_kpa_gauge > 0):
+            raise ConfigError(f"vacuum must be a positive number of kPa, got {vacuum_kpa_gauge}")
+        return replace(self, vacuum_kpa_gauge=float(vacuum_kpa_gauge))
 
     @property
     def n_cups(self) -> int:

@@ -272,6 +272,44 @@ def detect_all(pressure: pd.DataFrame, lifts: pd.DataFrame, detector: LossDetect
     return lifts.merge(pd.DataFrame(rows), on="lift_id", how="left", validate="one_to_one")
 
 
+@dataclass(frozen=True)
+class StaticVacuum:
+    """The vacuum the pressure sensor reads at rest with the block grasped, over the lifts of a
+    detection table (:func:`detect_all`): median and 5/95 % of the per-lift ``V0`` (kPa gauge),
+    of ``n_lifts`` grasped lifts (``no_grasp`` lifts excluded)."""
+
+    median_kpa: float
+    p5_kpa: float
+    p95_kpa: float
+    n_lifts: int
+
+    @classmethod
+    def from_detections(cls, detections: pd.DataFrame, source: str = "detections") -> StaticVacuum:
+        """Raises ``ValueError`` naming ``source`` when it has no ``vacuum_kpa``/``status``
+        column or no grasped lift."""
+        for col in ("vacuum_kpa", "status"):
+            if col not in detections.columns:
+                raise ValueError(f"{source}: column '{col}' is missing")
+        v = detections.loc[detections["status"] != "no_grasp", "vacuum_kpa"].astype(float)
+        v = v[np.isfinite(v)]
+        if v.empty:
+            raise ValueError(f"{source}: no grasped lift with a finite 'vacuum_kpa'")
+        return cls(
+            median_kpa=float(np.median(v)),
+            p5_kpa=float(np.percentile(v, 5)),
+            p95_kpa=float(np.percentile(v, 95)),
+            n_lifts=int(v.size),
+        )
+
+    def to_json(self) -> dict[str, float | int]:
+        return {
+            "median_kpa": round(self.median_kpa, 3),
+            "p5_kpa": round(self.p5_kpa, 3),
+            "p95_kpa": round(self.p95_kpa, 3),
+            "n_lifts": self.n_lifts,
+        }
+
+
 def _timing(err: np.ndarray, n: int, tolerances: dict[str, float]) -> dict[str, Any]:
     out: dict[str, Any] = {
         f"within_{name}": (float(np.sum(np.abs(err) <= tol + 1e-9)) / n if n else None)

@@ -171,3 +171,28 @@ def example_boundary(
     ax2.legend(fontsize=7)
     fig.suptitle(title)
     _save(fig, path)
+
+
+def regime_map(table: pd.DataFrame, source: str, target: str, path: Path | str) -> None:
+    """Success rate (left) and motion time relative to J-GOMP (right) of every method against the
+    static cup vacuum of each level of the regime map (``regime_map.csv`` columns)."""
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.0))
+    for label, g in table.groupby("label", sort=True):
+        g = g.sort_values("static_vacuum_kpa")
+        marker = "s" if label == "J-GOMP" else ("^" if "GOMP-FIT" in str(label) else "o")
+        axes[0].plot(g["static_vacuum_kpa"], 100 * g["success_rate"], marker=marker, label=label)
+        axes[1].plot(g["static_vacuum_kpa"], g["time_ratio_to_jgomp"], marker=marker, label=label)
+    vac = table.groupby("level")["static_vacuum_kpa"].first().sort_values()
+    for ax in axes:
+        ax.set_xlabel(f"static cup vacuum read at rest [kPa]  ({source} → {target})")
+        ax.grid(alpha=0.3)
+        for v in vac:
+            ax.axvline(v, color="0.85", lw=0.6, zorder=0)
+    axes[0].set_ylabel("transport success [%]")
+    axes[0].set_ylim(-5, 105)
+    axes[1].set_ylabel("motion time / J-GOMP's")
+    axes[0].set_title("Does the motion keep the grasp?", fontsize=10)
+    axes[1].set_title("What does it cost in time?", fontsize=10)
+    axes[1].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    _save(fig, path)

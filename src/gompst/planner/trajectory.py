@@ -54,6 +54,19 @@ class Trajectory:
     def times_s(self) -> np.ndarray:
         return np.arange(self.q.shape[0]) * self.t_step_s
 
+    def time_scaled(self, factor: float) -> Trajectory:
+        """The same path ``factor`` times slower (``factor`` > 1) or faster: waypoint spacing
+        × factor, velocities / factor, accelerations / factor² (jerk / factor³)."""
+        if not (np.isfinite(factor) and factor > 0):
+            raise ValueError(f"time-scaling factor must be a positive number, got {factor}")
+        return Trajectory(
+            t_step_s=self.t_step_s * factor,
+            q=self.q.copy(),
+            qd=self.qd / factor,
+            qdd=self.qdd / factor**2,
+            metadata={**self.metadata, "time_scale": float(factor)},
+        )
+
     def save(self, path: Path | str) -> None:
         path = Path(path)
         meta = json.dumps(

@@ -1,5 +1,8 @@
-# The virtual test cell's HIDDEN physics (DESIGN.md §6). Nothing outside src/gompst/cell may read
-# this group: the learner and the planner know only the datasheet (conf/gripper) and the logs.
+# The virtual test cell in the STRONG regime (DESIGN.md §6): a 40 kPa ejector and good seals, whose
+# static budget (~4x the weight of 1.3 kg) holds most fast transports, so every planner of Table 1
+# plans the same motion here (results/strong/README.md). The paper regime (conf/cell/paper.yaml)
+# extends this file. HIDDEN physics: nothing outside src/gompst/cell may read this group; the
+# learner and the planner know only the datasheet (conf/gripper) and the logs.
 # Every randomised quantity is given as `nominal` plus a per-trial `range: [low, high]`; each trial
 # draws uniformly in the range with an explicit numpy Generator. The physical basis of each value
 # is in the comment and in results/cell/README.md.
@@ -32,6 +35,8 @@ cup:
   friction_mu:                 # elastodur lip on dry machined steel (0.5-0.7)
     nominal: 0.6
     range: [0.5, 0.7]
+  static_friction_ratio: 1.0   # static / kinetic friction: 1 = pure Coulomb (this cell)
+  restick_time_s: 0.02         # no-slip time before a slid lip has its static friction back
   axial_stiffness_n_m:         # lip compression stiffness: ~1.3 mm compression under a cup's ~13 N vacuum pull
     nominal: 10000.0
     range: [8500.0, 11500.0]
