@@ -166,6 +166,8 @@ cells:
       - 0.1
       - 0.1
       start_raise_m: 0.1
+    calibration:
+      history_pull_n: 15.0
   strong:
     timestep_s: 0.001
     gravity_m_s2: 9.81
@@ -245,6 +247,8 @@ cells:
       - 0.1
       - 0.1
       start_raise_m: 0.1
+    calibration:
+      history_pull_n: 30.0
 collect:
   masses_kg:
   - 1.3

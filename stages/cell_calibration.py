@@ -302,9 +302,9 @@ def leads(runner: LiftRunner, out_dir: Path, requests: list[LiftRequest]) -> dic
     }
 
 
-def history(runner: LiftRunner, out_dir: Path) -> dict:
-    """Property 5: a short pull of the same peak is survived; a sustained one fails."""
-    mass, angle, peak, ramp = 1.3, 0.0, 30.0, 0.02
+def history(runner: LiftRunner, out_dir: Path, peak: float) -> dict:
+    """Property 5: a short pull of the same ``peak`` (N) is survived; a sustained one fails."""
+    mass, angle, ramp = 1.3, 0.0, 0.02
     runs = {}
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 6), sharex=True)
     for label, width in (("short", 0.02), ("sustained", 0.4)):
@@ -328,7 +328,7 @@ def history(runner: LiftRunner, out_dir: Path) -> dict:
     axes[2].set_xlabel("time [s]")
     axes[2].set_ylim(0, 15)
     axes[0].legend(fontsize=8)
-    axes[0].set_title("1.3 kg, top-down: pull of the same peak, short vs sustained")
+    axes[0].set_title(f"1.3 kg, top-down: pull of the same peak ({peak:g} N), short vs sustained")
     fig.tight_layout()
     _save(fig, out_dir / "history.png")
     return {"runs": runs, "short_survived_sustained_failed": (not runs["short"]["failed"])
@@ -409,7 +409,9 @@ def main(argv: list[str] | None = None) -> int:
     b_j = BOUNDARY_J[::3] if args.quick else BOUNDARY_J
     report["property_3_boundary"], failing = boundary(runner, out_dir, b_masses, b_j)
     report["property_4_pressure_lead"] = leads(runner, out_dir, failing)
-    report["property_5_history"] = history(runner, out_dir)
+    report["property_5_history"] = history(
+        runner, out_dir, float(params.cell.calibration.history_pull_n)
+    )
     report["property_6_seeds"] = seeds(runner, out_dir, 200)
     report["wall_time_s"] = round(time.perf_counter() - t0, 1)
     atomic_write_json(out_dir / "calibration.json", report)

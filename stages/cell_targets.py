@@ -3,8 +3,8 @@
     python stages/cell_targets.py --regime paper
 
 Plans J-GOMP on every problem of ``experiment.problems`` (suction-blind, so the plans do not
-depend on the regime), executes them unchanged and uniformly slowed in the regime's cell and holds the
-block statically in randomised cells (:mod:`gompst.experiments.cell_targets`). Writes
+depend on the regime), executes them unchanged and uniformly slowed in the regime's cell and holds
+the block statically in randomised cells (:mod:`gompst.experiments.cell_targets`). Writes
 ``<paths.results>/cell/targets.json`` (per target and mass the measured fraction and whether it
 is met, plus every run) and ``targets.md``.
 """

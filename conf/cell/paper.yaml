@@ -26,3 +26,6 @@ cup:
                                # slide, once a peak has started it, goes on at the lower kinetic level
   seal_compression_mm: 0.1     # a soft sealing lip on a flat face seals until it is almost unloaded;
                                # at ~14 kPa a resting 2.0 kg block leaves ~0.2 mm of compression
+
+calibration:
+  history_pull_n: 15.0         # property 5 at this cell's smaller budget (~18 N above 1.3 kg's weight)

@@ -83,3 +83,7 @@ lift:                          # the data-collection lift (DESIGN §6 "Lift")
   hold_s: 0.6                  # hold at the top so late failures show
   start_xyz_m: [0.60, 0.10, 0.10]  # tool origin at the start (0 deg), base frame: arm extended, ~1 m/s lifts
   start_raise_m: 0.10          # + this x sin(angle): the forearm clears the table at side grasps
+
+calibration:                   # settings of the calibration experiments (stages/cell_calibration.py),
+                               # what the experimenter does to the cell, not its physics
+  history_pull_n: 30.0         # property 5: peak of the short and the sustained pull, 1.3 kg top-down

@@ -1,4 +1,5 @@
-"""Shared fixtures for the virtual-cell tests: one composed config, robot, cell and runners."""
+"""Shared fixtures for the virtual-cell tests: the composed config (headline regime, and every
+regime in turn for the properties each must keep), robot, cell and runners."""
 
 from __future__ import annotations
 
@@ -6,13 +7,25 @@ import pytest
 
 from gompst.cell.lift import LiftRunner
 from gompst.cell.params import CellParams
-from gompst.config import compose_params, regime_view
+from gompst.config import compose_params, regime_view, regimes
 from gompst.robot.model import RobotModel, load_robot
 
 
 @pytest.fixture(scope="session")
 def params():
     return regime_view(compose_params())
+
+
+@pytest.fixture(scope="session", params=regimes(compose_params()))
+def regime_params(request):
+    """The composed parameters as the view of each regime of ``experiment.regimes`` in turn."""
+    return regime_view(compose_params(), request.param)
+
+
+@pytest.fixture(scope="session")
+def regime_runner(robot, regime_params) -> LiftRunner:
+    """A lift runner in each regime's cell in turn (tests of properties every regime keeps)."""
+    return LiftRunner.from_params(robot, regime_params)
 
 
 @pytest.fixture(scope="session")

@@ -19,16 +19,20 @@ from gompst.cell.calibration import (
 from gompst.cell.lift import LiftRequest
 
 
-def test_history_short_pulse_survived_sustained_fails(runner):
-    """Property 5: the same 30 N peak pull, 60 ms long vs 440 ms long, 1.3 kg top-down."""
-    short = pull_test(runner, 1.3, 0.0, pulse(30.0, 0.35, 0.02, 0.02), duration_s=0.6)
-    sustained = pull_test(runner, 1.3, 0.0, pulse(30.0, 0.35, 0.40, 0.02), duration_s=0.6)
+def test_history_short_pulse_survived_sustained_fails(regime_runner, regime_params):
+    """Property 5, in every regime: the same peak pull (the regime's
+    ``calibration.history_pull_n``), 60 ms long vs 440 ms long, 1.3 kg top-down."""
+    peak = float(regime_params.cell.calibration.history_pull_n)
+    runner = regime_runner
+    short = pull_test(runner, 1.3, 0.0, pulse(peak, 0.35, 0.02, 0.02), duration_s=0.6)
+    sustained = pull_test(runner, 1.3, 0.0, pulse(peak, 0.35, 0.40, 0.02), duration_s=0.6)
     assert not short.failed
     assert sustained.failed
-    # the short pulse did load the seal: vacuum dipped, then recovered
+    # the short pulse did load the seal: vacuum dipped (by > 1 %, 20x the sensor noise), then
+    # recovered; the paper cell's soft lip leaks little until it lets go (2.5 % here, 18 % strong)
     static = 101325.0 - short.manifold_pa[0]
     dip = 101325.0 - short.manifold_pa.max()
-    assert dip < 0.9 * static
+    assert dip < 0.99 * static
     assert 101325.0 - short.manifold_pa[-1] == pytest.approx(static, rel=0.02)
 
 
