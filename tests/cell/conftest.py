@@ -13,7 +13,9 @@ from gompst.robot.model import RobotModel, load_robot
 
 @pytest.fixture(scope="session")
 def params():
-    return regime_view(compose_params())
+    """The strong regime's view: the unit tests of the cell's physics were written against its
+    values; the paper regime has its own fixtures below and the regime-wide tests."""
+    return regime_view(compose_params(), "strong")
 
 
 @pytest.fixture(scope="session", params=regimes(compose_params()))
@@ -26,6 +28,18 @@ def regime_params(request):
 def regime_runner(robot, regime_params) -> LiftRunner:
     """A lift runner in each regime's cell in turn (tests of properties every regime keeps)."""
     return LiftRunner.from_params(robot, regime_params)
+
+
+@pytest.fixture(scope="session")
+def strong_runner(runner) -> LiftRunner:
+    """A lift runner in the strong cell (properties only that regime has)."""
+    return runner
+
+
+@pytest.fixture(scope="session")
+def paper_runner(robot) -> LiftRunner:
+    """A lift runner in the paper cell (the headline regime)."""
+    return LiftRunner.from_params(robot, regime_view(compose_params(), "paper"))
 
 
 @pytest.fixture(scope="session")

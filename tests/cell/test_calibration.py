@@ -37,10 +37,12 @@ def test_history_short_pulse_survived_sustained_fails(regime_runner, regime_para
 
 
 @pytest.mark.parametrize(("mass", "angle", "j_max"), [(2.0, 0.0, 2000.0), (1.7, 0.0, 500.0)])
-def test_pressure_drops_well_before_separation_at_the_boundary(runner, mass, angle, j_max):
-    """Property 4 for peel failures at the boundary: the true manifold vacuum falls ≥ 10 % at
-    least 30 ms before the grasp is lost; the sensed readings show it at least 30 ms less one
-    sensor period before (the sensed drop time is a sample time, behind a 4 ms lag)."""
+def test_pressure_drops_well_before_separation_at_the_boundary(strong_runner, mass, angle, j_max):
+    """Property 4 for peel failures at the boundary (strong cell): the true manifold vacuum falls
+    ≥ 10 % at least 30 ms before the grasp is lost; the sensed readings show it at least 30 ms
+    less one sensor period before (the sensed drop time is a sample time, behind a 4 ms lag).
+    The paper cell's soft lip lets go later: see the next test."""
+    runner = strong_runner
     grid = np.array([3, 4, 5, 6, 8, 10, 12, 15, 18, 22, 26, 30, 35, 40], dtype=float)
     a_fail = failure_boundary(runner, mass, angle, j_max, grid, seed=0)
     assert a_fail is not None
@@ -52,6 +54,25 @@ def test_pressure_drops_well_before_separation_at_the_boundary(runner, mass, ang
     assert sensed.lead_s is not None
     assert sensed.lead_s >= 0.030 - 1.0 / runner.cell.sensor_rate_hz
     assert sensed.t_drop_s > true_lead.t_drop_s  # the sensor can only see it later
+
+
+@pytest.mark.parametrize(("mass", "j_max"), [(2.0, 2000.0), (1.7, 500.0), (1.3, 150.0)])
+def test_paper_cell_pressure_drops_before_top_down_separation(paper_runner, mass, j_max):
+    """Property 4 in the paper cell, the form it keeps (results/cell/README.md, R4): at the
+    top-down boundary the true manifold vacuum falls 10 % before the grasp is lost (a lead
+    shorter than the strong cell's 30 ms: its lip seals until it is almost unloaded), and the
+    sensed readings show the drop no later than one sensor period after the separation."""
+    runner = paper_runner
+    grid = np.array([3, 4, 5, 6, 8, 10, 12, 15, 18, 22, 26, 30, 35, 40], dtype=float)
+    a_fail = failure_boundary(runner, mass, 0.0, j_max, grid, seed=0)
+    assert a_fail is not None
+    res = runner.run(LiftRequest(mass, 0.0, a_fail, j_max, 0), keep_record=True)
+    true_lead = manifold_lead(res.record)
+    assert true_lead.lead_s is not None
+    assert true_lead.lead_s > 0.0
+    sensed = pressure_lead(res.record)
+    assert sensed.lead_s is not None
+    assert sensed.lead_s > -1.0 / runner.cell.sensor_rate_hz
 
 
 def _ramp_record(t_separation_s: float | None) -> SimpleNamespace:
@@ -91,8 +112,10 @@ def test_manifold_lead_of_a_known_ramp():
     assert held.lead_s is None
 
 
-def test_pressure_drop_precedes_every_separation(runner):
-    """Property 4, weaker form, for any failing lift: the sensor sees the drop first."""
+def test_pressure_drop_precedes_every_separation(strong_runner):
+    """Property 4, weaker form, for any failing lift of the strong cell: the sensor sees the drop
+    first. (In the paper cell a side-grasped block can slide 10 mm off with its seals intact.)"""
+    runner = strong_runner
     n_failed = 0
     for k, (mass, angle, a, j) in enumerate(
         [(1.3, 90.0, 40.0, 2000.0), (2.0, 90.0, 10.0, 150.0), (1.5, 45.0, 30.0, 1000.0)]
@@ -108,8 +131,9 @@ def test_pressure_drop_precedes_every_separation(runner):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("mass", [1.3, 1.5, 1.6, 1.7, 2.0, 2.2])
-def test_static_hold_lasts_10_s_at_every_angle(runner, mass):
-    """Property 1 (nominal cell)."""
+def test_static_hold_lasts_10_s_at_every_angle(strong_runner, mass):
+    """Property 1 (nominal strong cell; the paper cell holds top-down only: R1 of cell_targets)."""
+    runner = strong_runner
     for angle in (0.0, 45.0, 90.0):
         rec = static_hold(runner, mass, angle, 10.0)
         assert not rec.failed, (mass, angle)

@@ -19,10 +19,15 @@ def _last_json(capsys):
     return json.loads(out[-1])
 
 
-def test_lift_command_writes_a_log(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("regime", "mass", "angle"), [("strong", "1.5", "30"), ("paper", "1.3", "0")]
+)
+def test_lift_command_writes_a_log(tmp_path, capsys, regime, mass, angle):
+    """A gentle lift holds in either regime's cell (the paper cell: top-down; it drops a 1.5 kg
+    block even gently at 30°) and writes its raw log."""
     code = main(
-        ["lift", "--mass", "1.5", "--angle-deg", "30", "--a-max", "4", "--j-max", "40",
-         "--seed", "2", "--log-dir", str(tmp_path)]
+        ["lift", "--mass", mass, "--angle-deg", angle, "--a-max", "4", "--j-max", "40",
+         "--seed", "2", "--log-dir", str(tmp_path), "--regime", regime]
     )  # fmt: skip
     payload = _last_json(capsys)
     assert code == 0

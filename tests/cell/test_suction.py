@@ -46,7 +46,9 @@ def test_friction_cone_and_vacuum_force_for_random_states(model):
         forces, points = model.forces(state, rot_t, pos_t, rot_b, pos_b, ph.timestep_s)
         f_tool = forces @ rot_t
         shear = np.linalg.norm(f_tool[:, :2], axis=1)
-        assert np.all(shear <= ph.friction_mu * state.normal_force + 1e-9)
+        # a lip that has not slid has the static coefficient (= kinetic in the strong cell)
+        limit = ph.friction_mu * ph.static_friction_ratio * state.normal_force
+        assert np.all(shear <= limit + 1e-9)
         vac = (model.p_atm - p_cup) * model.area
         assert np.allclose(f_tool[:, 2], state.normal_force - vac)
         assert np.all(state.normal_force >= 0.0)
@@ -102,3 +104,44 @@ def test_static_hold_pressure_is_the_pneumatic_steady_state(model):
     gauge_kpa = (model.p_atm - p_cup) / 1e3
     assert 15.0 < gauge_kpa < 40.0  # a weak ejector with leaky seals (DESIGN §6)
     assert model.p_ult < p_man < p_cup < model.p_atm
+
+
+def test_static_friction_breaks_once_then_the_lip_slides_at_the_kinetic_level(robot):
+    """The paper cell's lip: a sticking lip holds a shear load between μN and r_s·μN; a load
+    that breaks the static friction slides the lip, which then holds only μN; after
+    ``restick_time_s`` without slip it has its static friction again."""
+    from gompst.cell.params import CellParams
+    from gompst.config import compose_params, regime_view
+
+    ph = CellParams.from_config(regime_view(compose_params(), "paper").cell).nominal()
+    assert ph.static_friction_ratio > 1.0
+    gs = robot.gripper
+    model = SuctionModel(ph, gs.cup_positions_tool, gs.cup_area_m2)
+    rot, dt = np.eye(3), ph.timestep_s
+    comp = 0.5e-3
+    n = ph.axial_stiffness_n_m * comp
+    mu_n = ph.friction_mu * n
+    state = model.initial_state(model.cups, model.p_atm, model.p_atm)
+
+    def shear_after(x_m: float, steps: int = 1) -> np.ndarray:
+        for _ in range(steps):
+            forces, _ = model.forces(state, rot, np.zeros(3), rot, np.array([x_m, 0, -comp]), dt)
+        return np.linalg.norm((forces @ rot)[:, :2], axis=1)
+
+    x_hold = 1.2 * mu_n / ph.shear_stiffness_n_m  # between kinetic and static
+    shear_after(x_hold, 2)  # first call sets the deflection rate reference
+    assert np.allclose(shear_after(x_hold), 1.2 * mu_n)
+    assert np.all(state.slip == 0.0)
+    x_break = 2.0 * mu_n / ph.shear_stiffness_n_m
+    assert np.allclose(shear_after(x_break), ph.static_friction_ratio * mu_n, rtol=1e-3)
+    slip_at_break = state.slip[:, 0].copy()
+    assert np.allclose(shear_after(x_break), mu_n, rtol=1e-3)  # sliding: the kinetic level
+    assert np.all(state.slip[:, 0] > slip_at_break)
+    restick = int(np.ceil(ph.restick_time_s / dt)) + 1
+    assert np.allclose(shear_after(x_break, restick), mu_n, rtol=1e-3)
+    slip_before = state.slip.copy()
+    extra = 0.3 * mu_n / ph.shear_stiffness_n_m  # static again: +0.3 μN more holds
+    for x in np.linspace(x_break, x_break + extra, 200):  # slowly: the bristle damping stays small
+        shear_after(x)
+    assert np.allclose(shear_after(x_break + extra, 2), 1.3 * mu_n, rtol=1e-3)
+    assert np.array_equal(state.slip, slip_before)

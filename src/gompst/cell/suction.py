@@ -222,7 +222,10 @@ class SuctionModel:
         limit = self._friction_limit(state, n, dt)
         sliding = mag > limit
         if self._stick_slip:
-            state.since_slip = np.where(sliding, 0.0, state.since_slip + dt)
+            # a lip held at exactly its kinetic limit has stopped (its slip no longer moves):
+            # only a load above the limit, not its rounding, keeps it sliding
+            moving = mag > limit * (1.0 + 1e-9)
+            state.since_slip = np.where(moving, 0.0, state.since_slip + dt)
         if sliding.any():
             scale = np.where(sliding, limit / np.maximum(mag, 1e-12), 1.0)
             ft *= scale[:, None]
