@@ -440,6 +440,8 @@ stages:
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/report.py
         - src/gompst/experiments/figures.py
+        - src/gompst/experiments/cell_targets.py
+        - src/gompst/experiments/regime_map.py
         - data/${item}/plans/table
         - data/${item}/plans/table.csv
         - data/${item}/plans/grid.csv
@@ -466,6 +468,8 @@ stages:
         - results/${item}/table1.md:
             cache: false
         - results/${item}/table1.tex:
+            cache: false
+        - results/${item}/table1_vs_paper.md:
             cache: false
         - results/${item}/table1.csv:
             cache: false

@@ -5,7 +5,8 @@
 Reads params.yaml (experiment, planner.h, planner.d_safe, object.train_masses_kg, robot,
 gripper, paths), ``{paths.plans}/{table,grid}.csv``, ``{paths.evaluation}/trials.csv``, the
 example trajectories and the headline learned model. Writes into ``{paths.results}``:
-``table1.md``, ``table1.tex``, ``table1.csv`` (long form), ``suction_grid.csv``,
+``table1.md``, ``table1.tex``, ``table1.csv`` (long form), ``table1_vs_paper.md``,
+``suction_grid.csv``,
 ``suction_grid.png``, ``success_vs_time.png``, ``example_boundary.png`` and ``metrics.json``.
 """
 
@@ -19,12 +20,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gompst.config import HEADLINE, get, get_float, load_params
+from gompst.config import HEADLINE, get, get_float, load_params, regimes
 from gompst.experiments import figures
 from gompst.experiments.cases import ExperimentCases, Variant, build_cases, model_path
+from gompst.experiments.cell_targets import targets_markdown
+from gompst.experiments.regime_map import regime_map_markdown
 from gompst.experiments.report import (
     format_latex,
     format_markdown,
+    format_vs_paper,
     metrics,
     replace_block,
     stage_times_markdown,
@@ -77,17 +81,38 @@ def example_curves(cfg, cases: ExperimentCases, plans: pd.DataFrame) -> list[fig
     return curves
 
 
-def update_readme(readme: Path, results: Path, stage_times: Path | None) -> None:
-    """Fill the generated blocks of ``results/README.md`` from the report's outputs (run by hand
-    after a full `dvc repro`; the README itself is not a stage output, so its discussion stays
-    hand-written)."""
-    text = readme.read_text(encoding="utf-8")
-    table = (results / "table1.md").read_text(encoding="utf-8")
-    text = replace_block(text, "table1", table)
+def readme_blocks(cfg, stage_times: Path | None) -> dict[str, str]:
+    """Every generated block the READMEs may hold, from the committed results of every regime:
+    ``table1-<regime>``, ``vs-paper-<regime>``, ``cell-targets`` (target × regime),
+    ``regime-map`` and ``stage-times``."""
+    root = Path(get(cfg, "paths.results_root", str))
+    blocks: dict[str, str] = {}
+    targets = {}
+    for regime in regimes(cfg):
+        folder = root / regime
+        blocks[f"table1-{regime}"] = (folder / "table1.md").read_text(encoding="utf-8")
+        blocks[f"vs-paper-{regime}"] = (folder / "table1_vs_paper.md").read_text(encoding="utf-8")
+        data = json.loads((folder / "cell" / "targets.json").read_text(encoding="utf-8"))
+        targets[regime] = data["targets"]
+    blocks["cell-targets"] = targets_markdown(targets)
+    regime_map = root / "regime_map.csv"
+    if regime_map.is_file():
+        blocks["regime-map"] = regime_map_markdown(pd.read_csv(regime_map))
     if stage_times is not None:
         times = json.loads(stage_times.read_text(encoding="utf-8"))
-        text = replace_block(text, "stage-times", stage_times_markdown(times))
+        blocks["stage-times"] = stage_times_markdown(times)
+    return blocks
+
+
+def update_readme(readme: Path, blocks: dict[str, str]) -> list[str]:
+    """Fill the generated blocks that ``readme`` has (run by hand after a full `dvc repro`; a
+    README is not a stage output, so its discussion stays hand-written). Returns their names."""
+    text = readme.read_text(encoding="utf-8")
+    filled = [name for name in blocks if f"<!-- BEGIN {name} -->" in text]
+    for name in filled:
+        text = replace_block(text, name, blocks[name])
     atomic_write_text(readme, text)
+    return filled
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -99,15 +124,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--update-readme",
         type=Path,
+        nargs="+",
         metavar="README",
-        help="instead of the stage: fill README's generated blocks from the results",
+        help="instead of the stage: fill the READMEs' generated blocks from the results",
     )
     parser.add_argument("--stage-times", type=Path, help="with --update-readme: stage times JSON")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     cfg = load_params(args.params, regime=args.regime)
     if args.update_readme is not None:
-        update_readme(args.update_readme, Path(get(cfg, "paths.results", str)), args.stage_times)
+        blocks = readme_blocks(load_params(args.params, regime=None), args.stage_times)
+        for readme in args.update_readme:
+            logger.info("%s: filled %s", readme, ", ".join(update_readme(readme, blocks)))
         return
     cases = build_cases(cfg)
     plans_dir = Path(get(cfg, "paths.plans", str))
@@ -120,9 +148,13 @@ def main(argv: list[str] | None = None) -> None:
 
     table = summarise(cases, plans, trials)
     atomic_write_text(out / "table1.csv", to_csv(table))
-    title = f"Table 1 in the virtual cell (experiment `{name}`)"
+    title = f"Table 1 in the virtual cell (experiment `{name}`, regime `{cfg.regime}`)"
     atomic_write_text(out / "table1.md", format_markdown(table, cases, train_masses, title))
     atomic_write_text(out / "table1.tex", format_latex(table, cases, train_masses))
+    atomic_write_text(
+        out / "table1_vs_paper.md",
+        format_vs_paper(table, cases, f"Regime `{cfg.regime}` beside the paper's Table 1"),
+    )
     result = metrics(table, cases, plans)
     result["experiment"] = name
     atomic_write_json(out / "metrics.json", result)

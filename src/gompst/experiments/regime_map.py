@@ -169,3 +169,32 @@ def check_levels(levels: Sequence[pd.DataFrame]) -> pd.DataFrame:
     if not levels:
         raise ValueError("the regime map has no level")
     return pd.concat(levels, ignore_index=True).sort_values(["level", "label"], kind="stable")
+
+
+def regime_map_markdown(table: pd.DataFrame) -> str:
+    """The map as a Markdown table: one row per level (static vacuum), per method its success
+    rate and motion time relative to J-GOMP."""
+    labels = list(dict.fromkeys(table.sort_values("label")["label"]))
+    head = ["level", "static vacuum [kPa]", *labels]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for level, g in table.groupby("level", sort=True):
+        cells = []
+        for label in labels:
+            row = g[g["label"] == label]
+            if row.empty:
+                cells.append("n/a")
+                continue
+            r = row.iloc[0]
+            rate = (
+                "n/a"
+                if not math.isfinite(r["success_rate"])
+                else f"{100 * r['success_rate']:.0f} %"
+            )
+            ratio = r["time_ratio_to_jgomp"]
+            cells.append(f"{rate}, {ratio:.2f}×" if math.isfinite(ratio) else f"{rate}, n/a")
+        vac = g["static_vacuum_kpa"].iloc[0]
+        lines.append(
+            f"| {int(level)} (t = {g['t'].iloc[0]:.2f}) | {vac:.1f} | " + " | ".join(cells) + " |"
+        )
+    lines += ["", "Each cell: transport success rate, mean motion time / J-GOMP's."]
+    return "\n".join(lines) + "\n"

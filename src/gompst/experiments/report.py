@@ -140,6 +140,8 @@ def _cell(value: float, kind: str, latex: bool) -> str:
         return f"{100 * value:.1f}\\,\\%" if latex else f"{100 * value:.1f} %"
     if kind == "speedup":
         return f"{100 * value:+.0f}\\,\\%" if latex else f"{100 * value:+.0f} %"
+    if kind == "ratio":
+        return f"{value:.2f}×" if not latex else f"{value:.2f}$\\times$"
     return f"{value:.3f}"
 
 
@@ -161,14 +163,26 @@ class _Row:
     speedup: float
 
 
+def with_time_ratio(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` plus ``time_ratio_to_jgomp``: each motion time over J-GOMP's at the same mass
+    (J-GOMP plans one motion for every mass; NaN where either is missing)."""
+    out = table.copy()
+    jg = out[out["method"] == "jgomp"].groupby("mass_kg")["motion_time_s"].first()
+    out["time_ratio_to_jgomp"] = out["motion_time_s"] / out["mass_kg"].map(jg)
+    return out
+
+
 def _blocks(table: pd.DataFrame, cases: ExperimentCases) -> list[tuple[str, list[_Row]]]:
-    """The three blocks of Table 1 (success rate, motion time, compute time), mass rows each."""
+    """The four blocks of Table 1 (success rate, motion time, motion time relative to J-GOMP,
+    compute time), mass rows each."""
     variants = cases.variants
     sp = speedups(table, cases.headline)
+    table = with_time_ratio(table)
     blocks = []
     for title, column, kind, with_speedup in (
         ("Success rate", "success_rate", "rate", False),
         ("Motion time [s]", "motion_time_s", "time", True),
+        ("Motion time / J-GOMP's", "time_ratio_to_jgomp", "ratio", False),
         ("Compute time per plan [s]", "compute_time_s", "time", False),
     ):
         grid = _grid(table, column, variants)
@@ -367,3 +381,85 @@ def replace_block(text: str, name: str, content: str) -> str:
     if i < 0 or j < 0 or j < i:
         raise ValueError(f"markers '{begin}' … '{end}' not found in order")
     return text[: i + len(begin)] + "\n" + content.rstrip("\n") + "\n" + text[j:]
+
+
+# The paper's Table 1 (Avigal et al., GOMP-ST): success rate [%] and mean motion time [s] per
+# mass and column, transcribed from its table "experiments_mass"; keys are Variant.key.
+PAPER_TABLE1: dict[str, dict[float, tuple[float, float]]] = {
+    "jgomp": {1.3: (0.0, 1.355), 1.5: (0.0, 1.355), 1.6: (0.0, 1.355), 1.7: (0.0, 1.355)},
+    "gompfit-unimodal": {
+        1.3: (0.0, 1.333),
+        1.5: (0.0, 1.387),
+        1.6: (0.0, 1.472),
+        1.7: (33.3, 1.728),
+    },
+    "gompfit-multimodal": {
+        1.3: (100.0, 2.304),
+        1.5: (100.0, 2.827),
+        1.6: (100.0, 2.827),
+        1.7: (100.0, 4.459),
+    },
+    "gompst-h1-d0.50": {1.3: (0.0, 1.440), 1.5: (0.0, 1.525), 1.6: (0.0, 1.643), 1.7: (0.0, 1.173)},
+    "gompst-h6-d0.05": {
+        1.3: (100.0, 2.637),
+        1.5: (100.0, 2.763),
+        1.6: (100.0, 2.795),
+        1.7: (100.0, 2.432),
+    },
+    "gompst-h6-d0.50": {
+        1.3: (100.0, 1.931),
+        1.5: (100.0, 1.984),
+        1.6: (93.3, 1.807),
+        1.7: (100.0, 1.856),
+    },
+    "gompst-h6-d0.95": {
+        1.3: (0.0, 1.728),
+        1.5: (66.7, 1.781),
+        1.6: (100.0, 1.781),
+        1.7: (33.3, 1.792),
+    },
+}
+
+
+def format_vs_paper(table: pd.DataFrame, cases: ExperimentCases, title: str = "") -> str:
+    """Table 1 of the cell beside the paper's: per mass and column ``cell / paper`` for the
+    success rate and for the motion time relative to J-GOMP's (the paper's J-GOMP took 1.355 s;
+    the ratio compares motions of robots with different limits)."""
+    table = with_time_ratio(table)
+    variants = [v for v in cases.variants if v.key in PAPER_TABLE1]
+    head = ["Mass [kg]", *[v.label for v in variants]]
+    lines = [f"### {title}", ""] if title else []
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    blocks = (
+        ("Success rate: cell / paper", "success_rate"),
+        ("Motion time / J-GOMP's: cell / paper", "time_ratio_to_jgomp"),
+    )
+    for block, column in blocks:
+        lines.append(f"| **{block}** |" + " |" * (len(head) - 1))
+        for mass in cases.masses_kg:
+            cells = []
+            for v in variants:
+                row = table[(table["variant"] == v) & np.isclose(table["mass_kg"], mass)]
+                ours = float(row[column].iloc[0]) if len(row) else math.nan
+                paper = PAPER_TABLE1[v.key].get(round(float(mass), 1))
+                if paper is None:
+                    cells.append(
+                        _cell(ours, "rate" if column == "success_rate" else "ratio", False)
+                    )
+                    continue
+                if column == "success_rate":
+                    cells.append(f"{_cell(ours, 'rate', False)} / {paper[0]:.1f} %")
+                else:
+                    ref = paper[1] / PAPER_TABLE1["jgomp"][round(float(mass), 1)][1]
+                    cells.append(f"{_cell(ours, 'ratio', False)} / {ref:.2f}×")
+            lines.append(f"| {mass:g} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append(
+        "Each cell: this virtual cell / the paper's Table 1. Motion times as the ratio to J-GOMP's "
+        "own motion at the mass (here J-GOMP plans "
+        + ", ".join(
+            f"{t:.3f} s" for t in sorted(set(table[table["method"] == "jgomp"]["motion_time_s"]))
+        )
+        + " on average over the problems; the paper's J-GOMP 1.355 s)."
+    )
+    return "\n".join(lines) + "\n"
