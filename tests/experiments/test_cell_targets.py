@@ -48,4 +48,5 @@ def test_summary_thresholds_are_per_mass_and_errors_never_pass():
     summary = summarise_targets(rows, s)
     assert not summary["R1"]["met"]
     md = targets_markdown({"paper": summary, "strong": summary})
-    assert md.count("**missed**") == 2 and "1.7 kg ×3.29: 9/10" in md
+    assert md.count("**missed**") == 2
+    assert "1.7 kg ×3.29: 9/10" in md

@@ -41,7 +41,7 @@ def test_interpolation_hits_both_ends_and_stays_a_valid_cell(raw):
 
 
 def test_interpolation_refuses_what_cannot_be_interpolated():
-    with pytest.raises(ConfigError, match="cell.x"):
+    with pytest.raises(ConfigError, match=r"cell\.x"):
         interpolate_cell({"x": "a"}, {"x": "b"}, 0.5)
     with pytest.raises(ConfigError, match="different keys"):
         interpolate_cell({"x": 1.0}, {"y": 1.0}, 0.5)
@@ -83,4 +83,6 @@ def test_level_summary_ratios_and_markdown():
     assert st["time_ratio_to_jgomp"] == pytest.approx(1.75)
     assert out[out["method"] == "jgomp"].iloc[0]["time_ratio_to_jgomp"] == pytest.approx(1.0)
     md = regime_map_markdown(out)
-    assert "GOMP-ST (6, 0.50)" in md and "90 %, 1.75×" in md and "17.5" in md
+    assert "GOMP-ST (6, 0.50)" in md
+    assert "90 %, 1.75×" in md
+    assert "| 17.5 |" in md
