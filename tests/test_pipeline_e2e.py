@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
 import yaml
 from omegaconf import OmegaConf
 
@@ -36,6 +37,7 @@ REQUIRED_STAGES = (
     "plan_grid",
     "evaluate",
     "report",
+    "cell_targets",
 )
 COPIED = ("conf", "stages", "src", "dvc.yaml")
 TABLE1_COLUMNS = [
@@ -101,7 +103,7 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     _run([*dvc, "init", "-q"], work, env, 120)
     # `repro report` runs the chain that the report needs (collect ... report), not side stages
     # such as the cell calibration figures. Stage times are printed (pytest -s shows them).
-    times = timed_repro(["report"], cwd=work, env=env, echo=False)
+    times = timed_repro(["report", "cell_targets"], cwd=work, env=env, echo=False)
     print(f"\ntiny dvc repro: {times['total_s']:.1f} s")
     for s in times["stages"]:
         print(f"  {s['stage']:<24} {s['wall_time_s']} s")
@@ -112,13 +114,21 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     assert set(REQUIRED_STAGES) <= ran, (
         f"stages missing from dvc.lock: {set(REQUIRED_STAGES) - ran}"
     )
-    status = _run([*dvc, "status", "--json", "report"], work, env, 120)
+    status = _run([*dvc, "status", "--json", "report", "cell_targets"], work, env, 120)
     assert json.loads(status or "{}") == {}, f"pipeline not up to date after repro: {status}"
+    params = yaml.safe_load((work / "params.yaml").read_text())
+    regimes = params["experiment"]["regimes"]
+    assert len(regimes) >= 2, "the tiny experiment runs every stage in two regimes"
+    assert {name.split("@")[1].split("-")[0] for name in lock if "@" in name} == set(regimes)
+    for regime in regimes:
+        _check_regime_outputs(work, regime, params)
 
-    results = work / "results"
+
+def _check_regime_outputs(work: Path, regime: str, params: dict) -> None:
+    """The outputs of one regime's chain are sane (its own folders, data/<r>, results/<r>)."""
+    results = work / "results" / regime
     table = pd.read_csv(results / "table1.csv", keep_default_na=False)
     assert list(table.columns) == TABLE1_COLUMNS
-    params = yaml.safe_load((work / "params.yaml").read_text())
     assert sorted(set(table["mass_kg"].astype(float))) == sorted(params["experiment"]["masses_kg"])
     assert set(table["method"]) == {"jgomp", "gompfit-unimodal", "gompfit-multimodal", "gompst"}
     trials = pd.to_numeric(table["trials"])
@@ -136,11 +146,11 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     if jgomp.notna().all():
         assert (times >= jgomp.min() - 1e-6).all()
 
-    plans = pd.read_csv(work / "data" / "plans" / "table.csv")
+    plans = pd.read_csv(work / "data" / regime / "plans" / "table.csv")
     assert len(plans) > 0
     for path in plans.loc[plans["feasible"], "trajectory"]:
         assert (work / path).is_file(), path
-    trial_rows = pd.read_csv(work / "data" / "evaluation" / "trials.csv")
+    trial_rows = pd.read_csv(work / "data" / regime / "evaluation" / "trials.csv")
     errors = trial_rows[trial_rows["outcome"] == "error"]
     assert errors.empty, f"executions raised: {errors['reason'].unique().tolist()}"
     plan_errors = plans[plans["status"] == "error"]
@@ -153,10 +163,18 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     assert metrics["experiment"] == "tiny"
     assert metrics["headline"]["h"] == params["planner"]["h"]
     assert metrics["trials"] == int(trials.sum())
-    for name in ("table1.md", "table1.tex"):
+    for name in ("table1.md", "table1.tex", "table1_vs_paper.md"):
         text = (results / name).read_text()
         assert "GOMP-FIT" in text
-        assert "Motion time" in text
+        assert "J-GOMP" in text
+    analytic = json.loads((results / "models" / "analytic.json").read_text())["source"]
+    measured = analytic["measured_static_vacuum_kpa"]
+    assert analytic["vacuum_source"] == "logs"
+    assert analytic["vacuum_kpa_gauge"] == pytest.approx(measured["median_kpa"], abs=1e-3)
+    assert 0 < measured["median_kpa"] < analytic["datasheet_vacuum_kpa_gauge"] * 1.5
+    targets = json.loads((results / "cell" / "targets.json").read_text())
+    assert targets["regime"] == regime
+    assert set(targets["targets"]) == {"R1", "R2", "R3"}
     for name in ("suction_grid.png", "success_vs_time.png", "example_boundary.png"):
         data = (results / name).read_bytes()
         assert data[:8] == PNG_MAGIC, name
