@@ -10,10 +10,11 @@ Jacobians incl. the network, compilation, other). GOMP-ST runs once per ``--d-sa
 default the headline 0.5 (with the trained network it barely binds on these problems) and 0.05,
 where the learned constraint binds and sets the motion time. Last stdout line: the JSON summary.
 
-Model files: GOMP-ST uses ``--model`` if given, else the trained ``data/models/h6/model.pt`` when
+Model files: GOMP-ST uses ``--model`` if given, else the trained
+``data/<regime>/models/h6/model.pt`` when
 it exists, else a synthetic shear network with the trained model's shape of input (h = 6; fails
 above 5 m/s² mean lateral specific force). The summary's ``gompst_model`` says which. GOMP-FIT uses
-``data/models/analytic/analytic.json`` if present, else the datasheet model.
+``data/<regime>/models/analytic/analytic.json`` if present, else the datasheet model.
 
     .venv/bin/python benchmarks/planner.py [--repeats 3] [--mass 1.5] [--d-safe 0.5 0.05]
         [--presets gompst] [--scaled-estimate]
@@ -76,6 +77,7 @@ def synthetic_shear_model(path: Path, h: int = 6, threshold: float = 5.0) -> Pat
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--regime", default="headline", help="cell regime whose models to use")
     ap.add_argument("--mass", type=float, default=1.5)
     ap.add_argument("--d-safe", type=float, nargs="+", default=[0.5, 0.05])
     ap.add_argument("--model", type=Path, default=None, help="GOMP-ST model file")
@@ -87,14 +89,14 @@ def main() -> None:
     )
     args = ap.parse_args()
 
-    params = load_params(REPO_ROOT / "params.yaml")
+    params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     settings = PlannerSettings.from_config(params)
     if args.scaled_estimate:
         settings = dataclasses.replace(settings, scaled_estimate=True)
     robot = load_robot(params.robot, params.gripper)
     problems = {n: load_problem(REPO_ROOT / "conf/problem/files" / f"{n}.yaml") for n in PROBLEMS}
     tmp = Path(tempfile.mkdtemp(prefix="gompst-bench-"))
-    trained = REPO_ROOT / "data/models/h6/model.pt"
+    trained = REPO_ROOT / params.paths.models / "h6/model.pt"
     if args.model is not None:
         gompst_model, model_label = args.model, str(args.model)
     elif trained.is_file():
@@ -102,7 +104,7 @@ def main() -> None:
     else:
         gompst_model = synthetic_shear_model(tmp / "h6" / "model.pt")
         model_label = "synthetic shear network (h=6)"
-    analytic = REPO_ROOT / "data/models/analytic/analytic.json"
+    analytic = REPO_ROOT / params.paths.analytic / "analytic.json"
     analytic = analytic if analytic.is_file() else None
     models = {"gompst": gompst_model, "gompfit-unimodal": analytic, "gompfit-multimodal": analytic}
 

@@ -25,12 +25,15 @@ from gompst.robot.model import load_robot_from_params
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--d-safe", type=float, nargs="+", default=[0.05, 0.25, 0.55, 0.75])
-    ap.add_argument("--model", type=Path, default=REPO_ROOT / "data/models/h6/model.pt")
+    ap.add_argument("--model", type=Path, default=None, help="default: the regime's h6 model")
+    ap.add_argument("--regime", default="headline", help="cell regime whose models to use")
     ap.add_argument("--csv", type=Path, default=None, help="also write the per-case rows here")
     args = ap.parse_args()
+    params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
+    if args.model is None:
+        args.model = REPO_ROOT / params.paths.models / "h6/model.pt"
     if not args.model.is_file():
-        sys.exit(f"model file {args.model}: not found (run `dvc repro select_model@6` first)")
-    params = load_params(REPO_ROOT / "params.yaml")
+        sys.exit(f"model file {args.model}: not found (run `dvc repro` first)")
     robot = load_robot_from_params(params)
     problem = load_problem(REPO_ROOT / "conf/problem/files/transport_0.9m.yaml")
     masses = [float(m) for m in params.experiment.grid.masses_kg]

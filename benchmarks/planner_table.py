@@ -3,8 +3,9 @@
 The workload of the ``plan`` stage's Table 1 cases without its worker pool
 (``gompst.experiments.cases.build_cases``: the baselines and the GOMP-ST columns
 ``experiment.gompst_variants`` + the headline, × ``experiment.problems`` × ``experiment.masses_kg``,
-J-GOMP once per problem), with the models the stage plans with (``data/models/h{h}/model.pt``,
-``data/models/analytic/analytic.json``). One cold pass (compiling every QP structure), then
+J-GOMP once per problem), with the models the stage plans with
+(``data/<regime>/models/h{h}/model.pt``, ``data/<regime>/models/analytic/analytic.json``;
+``--regime``, default the headline). One cold pass (compiling every QP structure), then
 ``--repeats`` warm passes with the compiled QPs reused, as in the plan stage. Prints, per method
 (all its columns together) and per column, the median and 90th-percentile compute time per plan
 over the warm passes, the worst plan, QP solves per plan, how many plans exceed ``--goal`` and
@@ -50,8 +51,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2, help="warm passes after the cold one")
     ap.add_argument("--goal", type=float, default=1.0, help="compute-time goal per plan (s)")
+    ap.add_argument("--regime", default="headline", help="cell regime whose models to use")
     args = ap.parse_args()
-    params = load_params(REPO_ROOT / "params.yaml")
+    params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     cases = build_cases(params).table_plans
     missing = sorted(
         {str(p) for c in cases if (p := model_path(params, c.variant)) and not p.is_file()}
