@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from gompst.config import REPO_ROOT, ConfigError, compose_params
+from gompst.config import REPO_ROOT, ConfigError, compose_params, regime_view
 from gompst.experiments.cases import (
     EvalCase,
     Variant,
@@ -24,7 +24,10 @@ from gompst.experiments.cases import (
 
 @pytest.fixture(scope="module")
 def paper() -> dict:
-    return compose_params([])
+    """The paper experiment as its headline regime sees it (its cell at ``cell``)."""
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(regime_view(compose_params([])))
 
 
 def _cfg(params: dict, **edits):

@@ -25,10 +25,12 @@ from gompst.experiments.report import (
     ReportInputError,
     format_latex,
     format_markdown,
+    format_vs_paper,
     metrics,
     speedups,
     summarise,
     to_csv,
+    with_time_ratio,
 )
 
 TRAIN = [1.3, 1.5, 1.7, 2.0]
@@ -169,8 +171,15 @@ def test_markdown_layout(cases):
     assert [lines[i].split("**")[1] for i in blocks] == [
         "Success rate",
         "Motion time [s]",
+        "Motion time / J-GOMP's",
         "Compute time per plan [s]",
     ]
+    ratio_rows = lines[blocks[2] + 1 : blocks[3]]
+    timed = with_time_ratio(table)
+    for r, mass in zip(ratio_rows, [1.3, 1.5, 1.6, 1.7], strict=True):
+        sel = timed[np.isclose(timed["mass_kg"], mass) & (timed["method"] == "jgomp")]
+        assert sel.iloc[0]["time_ratio_to_jgomp"] == pytest.approx(1.0)
+        assert r.split("|")[2].strip() == "1.00×"  # the J-GOMP column
     rows = lines[blocks[1] + 1 : blocks[2]]
     assert [r.split("|")[1].strip() for r in rows] == ["1.3", "1.5", r"1.6\*", "1.7"]
     sp = speedups(table, cases.headline)
@@ -296,3 +305,48 @@ def test_readme_blocks_are_replaced_and_the_rest_kept():
     assert replace_block(new, "table1", "| a |") == new  # idempotent
     with pytest.raises(ValueError, match="stage-times"):
         replace_block(text, "stage-times", "x")
+
+
+def test_table_beside_the_paper_shows_both_values(cases):
+    plans, trials = _synthetic(cases)
+    table = summarise(cases, plans, trials)
+    md = format_vs_paper(table, cases, "vs paper")
+    assert "### vs paper" in md
+    # the paper's multimodal GOMP-FIT at 1.7 kg: 100 % and 4.459 / 1.355 = 3.29x J-GOMP
+    assert "/ 100.0 %" in md
+    assert "/ 3.29×" in md
+    timed = with_time_ratio(table)
+    ours = timed[(timed["method"] == "gompfit-multimodal") & np.isclose(timed["mass_kg"], 1.7)]
+    assert f"{ours.iloc[0]['time_ratio_to_jgomp']:.2f}× / 3.29×" in md
+
+
+def test_paper_table_matches_the_papers_source():
+    """PAPER_TABLE1 was transcribed from the paper's LaTeX table; check it against the source
+    when the paper is beside the repository (shared/paper), cell by cell."""
+    import re
+
+    from gompst.config import REPO_ROOT
+    from gompst.experiments.report import PAPER_TABLE1
+
+    tex = REPO_ROOT.parent / "shared" / "paper" / "gomp-st-paper.tex"
+    if not tex.is_file():
+        pytest.skip(f"{tex} not present")
+    text = tex.read_text(encoding="utf-8")
+    end = text.index("\\label{tab:experiments}")
+    body = text[text.rindex("\\begin{tabular}", 0, end) : end]
+    order = ["jgomp", "gompfit-unimodal", "gompfit-multimodal", "gompst-h1-d0.50",
+             "gompst-h6-d0.05", "gompst-h6-d0.50", "gompst-h6-d0.95"]  # fmt: skip
+    rows = re.findall(r"^\s*(1\.[3567])\S*\s*&(.*?)\\\\", body, flags=re.M)
+    assert len(rows) == 8, rows
+    for k, (mass, cells) in enumerate(rows):
+        values = [float(v) for v in re.findall(r"(\d+\.\d+|\d+)\\?,?\\?%?", _strip(cells))][:7]
+        for key, value in zip(order, values, strict=True):
+            rate, time = PAPER_TABLE1[key][float(mass)]
+            assert value == pytest.approx(rate if k < 4 else time), (mass, key)
+
+
+def _strip(cells: str) -> str:
+    import re
+
+    cells = re.sub(r"\\color\{\w+\}|\\bf|\\phantom\{\*\}", "", cells)
+    return cells.replace("\\,\\%", "").replace("*", "")

@@ -39,6 +39,14 @@ def workspace(tmp_path_factory, make_windows):
         out.mkdir(parents=True)
         make_windows(h, 80, seed=10, augment=True).to_parquet(out / "train.parquet")
         make_windows(h, 30, seed=11).to_parquet(out / "test.parquet")
+    # the label stage's per-lift table: the static vacuum the analytic models are fed with
+    pd.DataFrame(
+        {
+            "lift_id": [f"l{k}" for k in range(5)],
+            "status": ["held", "failed", "held", "no_grasp", "held"],
+            "vacuum_kpa": [14.0, 15.0, 16.0, 1.0, 14.5],
+        }
+    ).to_csv(root / "processed" / "lifts.csv", index=False)
     params = root / "params.yaml"
     OmegaConf.save(cfg, params)
     return root, str(params)
@@ -59,6 +67,11 @@ def test_train_select_analytic_compare(workspace):
     curve = pd.read_csv(root / "results" / "models" / "sweep" / "h6" / "16" / "training_curve.csv")
     assert list(curve.columns[:3]) == ["epoch", "train_loss", "val_loss"]
     assert _stage("analytic").main(["--params", params]) == 0
+    source = json.loads((root / "results" / "models" / "analytic.json").read_text())["source"]
+    assert source["vacuum_source"] == "logs"
+    assert source["vacuum_kpa_gauge"] == pytest.approx(14.75)  # median of the 4 grasped lifts
+    assert source["measured_static_vacuum_kpa"]["n_lifts"] == 4  # no_grasp left out
+    assert source["datasheet_vacuum_kpa_gauge"] == pytest.approx(30.0)
     assert (root / "results" / "models" / "a_v_theta.png").stat().st_size < 300_000
     assert _stage("compare_models").main(["--params", params]) == 0
     table = pd.read_csv(root / "results" / "models" / "comparison.csv")
