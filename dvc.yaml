@@ -46,7 +46,7 @@ stages:
         - stages/cell_targets.py
         - src/gompst/experiments/cell_targets.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/cell
         - src/gompst/planner
         - src/gompst/robot
@@ -304,7 +304,7 @@ stages:
     cmd: python stages/problems.py
     deps:
       - stages/problems.py
-      - src/gompst/experiments/problems.py
+      - src/gompst/problem.py
       - src/gompst/robot/model.py
       - src/gompst/robot/collision.py
       - ${paths.problems}
@@ -327,7 +327,7 @@ stages:
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/planner
         - src/gompst/constraints
         - src/gompst/robot
@@ -361,7 +361,7 @@ stages:
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/planner
         - src/gompst/constraints
         - src/gompst/robot
@@ -406,7 +406,7 @@ stages:
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/evaluate.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/cell
         - ${paths.problems}
         - data/${item}/plans/table

@@ -21,7 +21,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from gompst.config import REPO_ROOT, compose_params
-from gompst.experiments.problems import load_problem_set
+from gompst.problem import load_problem_set
 from gompst.robot.ik import solve_ik
 from gompst.robot.model import load_robot
 from gompst.robot.specific_force import specific_force_jacobian

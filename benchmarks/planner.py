@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from gompst.config import REPO_ROOT, load_params
-from gompst.experiments.problems import load_problem
 from gompst.planner.plan import PlannerSettings, PlanRequest, plan
 from gompst.planner.presets import PRESETS
 from gompst.planner.qp import QPCache
+from gompst.problem import load_problem
 from gompst.robot.model import load_robot
 
 PROBLEMS = ("transport_0.8m", "transport_0.9m", "transport_1.0m")

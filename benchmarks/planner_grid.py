@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 from gompst.config import REPO_ROOT, load_params
-from gompst.experiments.problems import load_problem
 from gompst.planner.plan import PlanRequest, plan
 from gompst.planner.qp import QPCache
+from gompst.problem import load_problem
 from gompst.robot.model import load_robot_from_params
 
 

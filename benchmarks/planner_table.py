@@ -28,9 +28,9 @@ import numpy as np
 
 from gompst.config import REPO_ROOT, load_params
 from gompst.experiments.cases import build_cases, model_path, problem_path
-from gompst.experiments.problems import load_problem
 from gompst.planner.plan import PlanRequest, plan
 from gompst.planner.qp import QPCache
+from gompst.problem import load_problem
 from gompst.robot.model import load_robot_from_params
 
 

@@ -21,7 +21,7 @@ import pinocchio as pin
 from omegaconf import OmegaConf
 
 from gompst.config import REPO_ROOT, compose_params
-from gompst.experiments.problems import load_problem_set
+from gompst.problem import load_problem_set
 from gompst.robot.model import BlockSpec, load_robot
 
 

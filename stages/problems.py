@@ -23,8 +23,8 @@ import pinocchio as pin
 from matplotlib.patches import Polygon, Rectangle
 
 from gompst.config import REPO_ROOT, get, load_params
-from gompst.experiments.problems import Problem, load_problem_set
 from gompst.io import atomic_path
+from gompst.problem import Problem, load_problem_set
 from gompst.robot.model import RobotModel, load_robot
 
 log = logging.getLogger("stages.problems")

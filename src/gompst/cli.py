@@ -53,7 +53,7 @@ def load_params_or_bad_input(path: Path | None, regime: str | None = None):
 
 def load_problem_or_bad_input(path: Path | str):
     """A validated problem file; any problem with the file becomes :class:`BadInput`."""
-    from gompst.experiments.problems import load_problem
+    from gompst.problem import load_problem
 
     try:
         return load_problem(path)

@@ -51,7 +51,7 @@ def test_lift_bad_input_exit_2(argv, field, capsys):
 
 
 def test_execute_command(tmp_path, robot, capsys):
-    from gompst.experiments.problems import load_problem
+    from gompst.problem import load_problem
 
     problem = load_problem(PROBLEM)
     q = np.tile(problem.start_q, (6, 1))

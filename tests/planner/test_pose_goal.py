@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 
 from gompst.config import REPO_ROOT
-from gompst.experiments.problems import PoseGoal, load_problem
 from gompst.planner.plan import PlanRequest, plan
+from gompst.problem import PoseGoal, load_problem
 
 
 def test_pose_goal_reached_with_free_yaw(robot, params, qp_cache):

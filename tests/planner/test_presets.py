@@ -16,8 +16,8 @@ import pytest
 
 from gompst.config import REPO_ROOT
 from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
-from gompst.experiments.problems import load_problem
 from gompst.planner.plan import PlanRequest, plan
+from gompst.problem import load_problem
 from gompst.robot.specific_force import specific_force
 
 PROBLEMS = ("transport_0.8m", "transport_0.9m", "transport_1.0m")

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from gompst.config import REPO_ROOT
-from gompst.experiments.problems import load_problem
 from gompst.planner.plan import PlannerSettings, PlanRequest, plan
 from gompst.planner.qp import QPCache
 from gompst.planner.sqp import SQPSettings
+from gompst.problem import load_problem
 from gompst.robot.specific_force import specific_force
 
 PROBLEMS = ("transport_0.8m", "transport_0.9m", "transport_1.0m")

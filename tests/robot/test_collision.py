@@ -184,7 +184,7 @@ def test_deep_adapter_penetration_is_measured_not_a_failure_marker(robot):
     the 0.9 m problem's obstacle, a configuration an SQP trial step reached); the query measures
     it on the adapter's circumscribed prism instead: a finite negative distance and gradient."""
     from gompst.config import REPO_ROOT
-    from gompst.experiments.problems import load_problem
+    from gompst.problem import load_problem
 
     problem = load_problem(REPO_ROOT / "conf" / "problem" / "files" / "transport_0.9m.yaml")
     block = BlockSpec.steel(2.1, (0.1, 0.1), 7850.0)

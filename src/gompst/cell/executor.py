@@ -238,7 +238,7 @@ def execute(
         params: composed config (groups ``cell`` and ``object``) or a :class:`CellParams`.
         mass_kg: block mass.
         trials, seed: trial ``k`` uses ``numpy.random.default_rng([seed, k])``.
-        problem: optional :class:`gompst.experiments.problems.Problem` (obstacles, block
+        problem: optional :class:`gompst.problem.Problem` (obstacles, block
             footprint and density).
         obstacles: boxes (``name``, ``center``, ``size``, ``yaw_rad``) if no ``problem``.
     """

@@ -67,8 +67,8 @@ def _outcome_name(outcome: Any) -> str:
 def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalContext) -> list[Row]:
     """Execute one trajectory ``context.trials`` times; one row per trial."""
     from gompst.cell.executor import execute
-    from gompst.experiments.problems import load_problem
     from gompst.planner.trajectory import Trajectory
+    from gompst.problem import load_problem
 
     case = task.case
     seed = case.seed(context.base_seed)

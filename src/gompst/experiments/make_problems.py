@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from gompst.config import REPO_ROOT, get, get_float, load_params
-from gompst.experiments.problems import JointGoal, Problem, save_problem
+from gompst.problem import JointGoal, Problem, save_problem
 from gompst.robot.collision import Box, CollisionModel
 from gompst.robot.ik import solve_ik_or_raise
 from gompst.robot.model import BlockSpec, RobotModel, load_robot

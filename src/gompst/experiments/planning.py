@@ -73,8 +73,8 @@ def plan_case(
     ``cache``: the planner's compiled-QP cache (``gompst.planner.qp.QPCache``), shared by the
     cases of one worker so each QP structure is compiled once.
     """
-    from gompst.experiments.problems import load_problem
     from gompst.planner.plan import PlanRequest, plan
+    from gompst.problem import load_problem
 
     row: Row = {
         "plan_id": case.plan_id,

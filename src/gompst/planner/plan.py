@@ -73,7 +73,7 @@ class PlanStatus(enum.Enum):
 class PlanRequest:
     """One planning query.
 
-    ``problem``: a :class:`gompst.experiments.problems.Problem` (start, goal, obstacles);
+    ``problem``: a :class:`gompst.problem.Problem` (start, goal, obstacles);
     ``planner``: one of :data:`~gompst.planner.presets.PRESETS`; ``mass_kg``: held mass (kg; for
     ``jgomp`` only used for the block's collision geometry, default ``object.default_mass_kg``);
     ``model_path``: the preset's model file; ``d_safe``: GOMP-ST threshold in [0, 1);
@@ -221,7 +221,7 @@ def _vector6(value: Any, field_name: str) -> np.ndarray:
 
 
 def resolve_goal(problem: Any, robot: RobotModel, start_q: np.ndarray) -> np.ndarray:
-    """The goal configuration (6,) rad. Accepts a :class:`gompst.experiments.problems.Problem`
+    """The goal configuration (6,) rad. Accepts a :class:`gompst.problem.Problem`
     (``goal`` a ``JointGoal`` or a ``PoseGoal``) or a mapping with ``goal_q`` / ``goal_pose``
     (pinocchio ``SE3``). A pose goal is solved by IK with the rotation about the suction axis
     free (unless the goal says otherwise), seeded at its ``q_seed`` or else ``start_q``.

@@ -12,7 +12,7 @@ import yaml
 
 from gompst.config import REPO_ROOT, compose_params, regime_view
 from gompst.experiments.make_problems import generate_all
-from gompst.experiments.problems import (
+from gompst.problem import (
     JointGoal,
     PoseGoal,
     ProblemFileError,
