@@ -341,6 +341,7 @@ planner:
   warm_from_failures: true
   horizon_gallop: true
   scaled_estimate: false
+  min_acceleration_estimate: false
   cold_retries: 0
   solver: CLARABEL
   solver_options:
@@ -349,15 +350,31 @@ planner:
     tol_gap_rel: 1.0e-06
   sqp:
     max_iterations: 25
+    cold_max_iterations: 8
     trust_initial: 0.3
+    trust_min: 0.001
+    trust_max: 2.0
+    trust_grow: 2.0
+    trust_shrink: 0.3
+    accept_ratio: 0.1
+    grow_ratio: 0.75
     penalty_initial: 100000.0
+    penalty_growth: 10.0
     penalty_max: 100000000.0
     constraint_tol: 0.0001
+    linear_tol: 1.0e-07
+    linearisation_margin: 0.001
     group_margins:
       learned_suction: 0.03
+    improvement_tol: 1.0e-05
+    projection_trust: 1000.0
+    projection_trust_retry: 10.0
+    stall_ratio: 0.95
+    stall_window: 5
     extrapolate_limit: true
     extrapolate_factor: 2.0
     extrapolate_window: 3
+    stop_when_feasible: true
     backtrack_steps:
     - 0.5
     - 0.25

@@ -17,7 +17,7 @@ import numpy as np
 from gompst.cell.calibration import static_hold
 from gompst.cell.lift import LiftRequest, LiftRunner
 from gompst.config import REPO_ROOT, load_params
-from gompst.robot.model import load_robot
+from gompst.robot.model import load_robot_from_params
 
 
 def main() -> None:
@@ -25,7 +25,7 @@ def main() -> None:
     parser.add_argument("--lifts", type=int, default=24)
     args = parser.parse_args()
     params = load_params(REPO_ROOT / "params.yaml")
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
     runner = LiftRunner.from_params(robot, params)
     for angle in (0.0, 30.0, 45.0, 60.0, 90.0):  # warm the IK-path and scene caches
         runner.joint_path(angle)

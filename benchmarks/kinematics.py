@@ -23,7 +23,7 @@ from omegaconf import OmegaConf
 from gompst.config import REPO_ROOT, compose_params
 from gompst.problem import load_problem_set
 from gompst.robot.ik import solve_ik
-from gompst.robot.model import load_robot
+from gompst.robot.model import load_robot_from_params
 from gompst.robot.specific_force import specific_force_jacobian
 
 
@@ -42,7 +42,7 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=50)
     args = parser.parse_args()
     params = OmegaConf.create(compose_params())
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
     problem = next(p for p in load_problem_set(params, REPO_ROOT) if p.name == "transport_0.9m")
     rng = np.random.default_rng(0)
     s = np.linspace(0.0, 1.0, 100)[:, None]

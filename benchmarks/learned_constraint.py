@@ -18,13 +18,13 @@ import time
 import numpy as np
 import torch
 
-from gompst.config import REPO_ROOT, load_params
+from gompst.config import REPO_ROOT, load_params, settings
 from gompst.constraints.analytic import MultimodalConstraint, UnimodalConstraint
 from gompst.constraints.learned import LearnedSuctionConstraint
 from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
 from gompst.learn.mlp import SuctionMLP
 from gompst.learn.train import init_parameters
-from gompst.robot.model import load_robot
+from gompst.robot.model import GripperSpec, ObjectSettings, load_robot_from_params
 from gompst.robot.specific_force import specific_force_jacobian
 
 
@@ -48,7 +48,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     params = load_params(REPO_ROOT / "params.yaml")
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
     rng = np.random.default_rng(0)
     n = args.waypoints
     t = np.linspace(0, 1, n)[:, None]
@@ -76,7 +76,9 @@ def main() -> None:
             out[key + "_network_only"] = _time(
                 lambda con=con: con.value_and_input_gradient(s), args.repeats
             )
-    sheet = SuctionDatasheet.from_config(params.gripper, params.object)
+    sheet = SuctionDatasheet.from_settings(
+        settings(params, "gripper", GripperSpec), settings(params, "object", ObjectSettings)
+    )
     uni = UnimodalConstraint(robot, sheet.unimodal_a_fail(1.5))
     multi = MultimodalConstraint.from_fit(robot, fit_multimodal(sheet, 1.5))
     out["unimodal"] = _time(lambda: uni.evaluate(q, qd, qdd), args.repeats)

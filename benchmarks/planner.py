@@ -34,12 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gompst.config import REPO_ROOT, load_params
-from gompst.planner.plan import PlannerSettings, PlanRequest, plan
+from gompst.config import REPO_ROOT, load_params, settings
+from gompst.planner import PlannerSettings, PlanRequest, plan
 from gompst.planner.presets import PRESETS
 from gompst.planner.qp import QPCache
 from gompst.problem import load_problem
-from gompst.robot.model import load_robot
+from gompst.robot.model import load_robot_from_params
 
 PROBLEMS = ("transport_0.8m", "transport_0.9m", "transport_1.0m")
 
@@ -90,10 +90,10 @@ def main() -> None:
     args = ap.parse_args()
 
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
-    settings = PlannerSettings.from_config(params)
+    planner = settings(params, "planner", PlannerSettings)
     if args.scaled_estimate:
-        settings = dataclasses.replace(settings, scaled_estimate=True)
-    robot = load_robot(params.robot, params.gripper)
+        planner = dataclasses.replace(planner, scaled_estimate=True)
+    robot = load_robot_from_params(params)
     problems = {n: load_problem(REPO_ROOT / "conf/problem/files" / f"{n}.yaml") for n in PROBLEMS}
     tmp = Path(tempfile.mkdtemp(prefix="gompst-bench-"))
     trained = REPO_ROOT / params.paths.models / "h6/model.pt"
@@ -114,7 +114,7 @@ def main() -> None:
         "repeats": args.repeats,
         "mass_kg": args.mass,
         "d_safe": args.d_safe,
-        "scaled_estimate": settings.scaled_estimate,
+        "scaled_estimate": planner.scaled_estimate,
         "gompst_model": model_label,
         "analytic_model": str(analytic) if analytic else "datasheet",
         "presets": {},
@@ -137,7 +137,7 @@ def main() -> None:
                     d_safe=d_safe,
                 )
                 t0 = time.perf_counter()
-                res = plan(req, robot, params, cache=cache, settings=settings)
+                res = plan(req, robot, planner, cache=cache)
                 wall = time.perf_counter() - t0
                 row = {
                     "problem": name,

@@ -15,8 +15,8 @@ import sys
 import time
 from pathlib import Path
 
-from gompst.config import REPO_ROOT, load_params
-from gompst.planner.plan import PlanRequest, plan
+from gompst.config import REPO_ROOT, load_params, settings
+from gompst.planner import PlannerSettings, PlanRequest, plan
 from gompst.planner.qp import QPCache
 from gompst.problem import load_problem
 from gompst.robot.model import load_robot_from_params
@@ -35,6 +35,7 @@ def main() -> None:
     if not args.model.is_file():
         sys.exit(f"model file {args.model}: not found (run `dvc repro` first)")
     robot = load_robot_from_params(params)
+    planner = settings(params, "planner", PlannerSettings)
     problem = load_problem(REPO_ROOT / "conf/problem/files/transport_0.9m.yaml")
     masses = [float(m) for m in params.experiment.grid.masses_kg]
     cache = QPCache()
@@ -43,7 +44,7 @@ def main() -> None:
     for d_safe in args.d_safe:
         for mass in masses:
             req = PlanRequest(problem, "gompst", mass_kg=mass, model_path=args.model, d_safe=d_safe)
-            res = plan(req, robot, params, cache=cache)
+            res = plan(req, robot, planner, cache=cache)
             solves += res.qp_solves
             feasible += res.feasible
             motion = f"{res.motion_time_s:.3f}" if res.feasible else ""

@@ -26,9 +26,9 @@ import time
 
 import numpy as np
 
-from gompst.config import REPO_ROOT, load_params
+from gompst.config import REPO_ROOT, load_params, settings
 from gompst.experiments.cases import build_cases, model_path, problem_path
-from gompst.planner.plan import PlanRequest, plan
+from gompst.planner import PlannerSettings, PlanRequest, plan
 from gompst.planner.qp import QPCache
 from gompst.problem import load_problem
 from gompst.robot.model import load_robot_from_params
@@ -54,13 +54,15 @@ def main() -> None:
     ap.add_argument("--regime", default="headline", help="cell regime whose models to use")
     args = ap.parse_args()
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
-    cases = build_cases(params).table_plans
+    experiment = build_cases(params)
+    cases, masses = experiment.table_plans, experiment.masses_kg
     missing = sorted(
         {str(p) for c in cases if (p := model_path(params, c.variant)) and not p.is_file()}
     )
     if missing:
         sys.exit(f"model files not found: {missing} (run `dvc repro` first)")
     robot = load_robot_from_params(params)
+    planner = settings(params, "planner", PlannerSettings)
     problems = {c.problem: load_problem(problem_path(params, c.problem)) for c in cases}
     cache = QPCache(max_entries=64)
     rows: list[dict] = []
@@ -70,12 +72,13 @@ def main() -> None:
             req = PlanRequest(
                 problems[case.problem],
                 case.variant.method,
-                mass_kg=case.mass_kg,
+                # as the plan stage: a mass-independent preset plans with the heaviest block
+                mass_kg=case.mass_kg if case.mass_kg is not None else max(masses),
                 model_path=model_path(params, case.variant),
                 d_safe=case.variant.d_safe,
             )
             t0 = time.perf_counter()
-            res = plan(req, robot, params, cache=cache)
+            res = plan(req, robot, planner, cache=cache)
             wall = time.perf_counter() - t0
             if rep > 0:
                 rows.append(

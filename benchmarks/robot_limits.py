@@ -22,7 +22,7 @@ from omegaconf import OmegaConf
 
 from gompst.config import REPO_ROOT, compose_params
 from gompst.problem import load_problem_set
-from gompst.robot.model import BlockSpec, load_robot
+from gompst.robot.model import BlockSpec, load_robot_from_params
 
 
 def payload_model(robot, block: BlockSpec) -> pin.Model:
@@ -80,7 +80,7 @@ def ruckig_torque_check(robot, model: pin.Model, waypoints: list[np.ndarray], dt
 
 def main() -> int:
     params = OmegaConf.create(compose_params())
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
     block = BlockSpec.steel(
         max(params.object.all_masses_kg),
         tuple(params.object.footprint_m),

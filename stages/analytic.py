@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gompst.config import HEADLINE, ConfigError, get, get_float, get_int, load_params
+from gompst.config import HEADLINE, ConfigError, get, get_float, get_int, load_params, settings
 from gompst.constraints.analytic import save_analytic_models
 from gompst.constraints.multimodal_model import (
     SuctionDatasheet,
@@ -37,6 +37,7 @@ from gompst.constraints.multimodal_model import (
 )
 from gompst.data.label import StaticVacuum
 from gompst.io import atomic_path
+from gompst.robot.model import GripperSpec, ObjectSettings
 
 log = logging.getLogger("stages.analytic")
 
@@ -93,7 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params, regime=args.regime)
-    datasheet = SuctionDatasheet.from_config(params.gripper, params.object)
+    datasheet = SuctionDatasheet.from_settings(
+        settings(params, "gripper", GripperSpec), settings(params, "object", ObjectSettings)
+    )
     vacuum_source = get(params, "model.analytic.vacuum", str)
     measured = None
     if vacuum_source == "logs":

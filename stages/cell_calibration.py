@@ -35,7 +35,7 @@ from gompst.cell.calibration import (
 from gompst.cell.lift import LiftRequest, LiftRunner
 from gompst.config import HEADLINE, load_params
 from gompst.io import atomic_path, atomic_write_json
-from gompst.robot.model import load_robot
+from gompst.robot.model import load_robot_from_params
 
 log = logging.getLogger("cell_calibration")
 
@@ -396,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
     params = load_params(args.params, regime=args.regime)
     out_dir = args.out or Path(params.paths.results) / "cell"
     out_dir.mkdir(parents=True, exist_ok=True)
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
     runner = LiftRunner.from_params(robot, params)
     t0 = time.perf_counter()
     masses = [float(m) for m in params.object.all_masses_kg]

@@ -26,13 +26,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gompst.config import HEADLINE, get, get_float, load_params
+from gompst.config import HEADLINE, get, get_float, load_params, settings
 from gompst.constraints.analytic import load_analytic_models, multimodal_ratio
 from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
 from gompst.io import atomic_path, atomic_write_json, atomic_write_text
 from gompst.learn.metrics import classification_metrics, json_safe, reliability_curve, roc_auc
 from gompst.learn.modelfile import load_model
 from gompst.learn.train import predict, read_windows
+from gompst.robot.model import GripperSpec, ObjectSettings
 
 log = logging.getLogger("stages.compare_models")
 
@@ -141,7 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     }
     analytic = load_analytic_models(Path(get(params, "paths.analytic", str)) / "analytic.json")
     # the analytic models' own vacuum (the stage `analytic` may have measured it from the logs)
-    sheet = SuctionDatasheet.from_config(params.gripper, params.object).with_vacuum(
+    sheet = SuctionDatasheet.from_settings(
+        settings(params, "gripper", GripperSpec), settings(params, "object", ObjectSettings)
+    ).with_vacuum(
         float(analytic.source["vacuum_kpa_gauge"])
     )
 

@@ -25,7 +25,7 @@ from matplotlib.patches import Polygon, Rectangle
 from gompst.config import REPO_ROOT, get, load_params
 from gompst.io import atomic_path
 from gompst.problem import Problem, load_problem_set
-from gompst.robot.model import RobotModel, load_robot
+from gompst.robot.model import RobotModel, load_robot_from_params
 
 log = logging.getLogger("stages.problems")
 
@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params)
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
     problems = load_problem_set(params, REPO_ROOT, robot)
     out = args.out or Path(get(params, "paths.results_root", str)) / "problems" / "problems.png"
     draw_problems(robot, problems, out)

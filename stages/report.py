@@ -45,12 +45,12 @@ def example_curves(cfg, cases: ExperimentCases, plans: pd.DataFrame) -> list[fig
     and mass, with their specific force and the headline model's g_θ along them."""
     from gompst.constraints.learned import LearnedSuctionConstraint
     from gompst.planner.trajectory import Trajectory
-    from gompst.robot.model import load_robot
+    from gompst.robot.model import load_robot_from_params
     from gompst.robot.specific_force import specific_force
 
     problem = get(cfg, "experiment.example.problem", str)
     mass = get_float(cfg, "experiment.example.mass_kg", minimum=0.0)
-    robot = load_robot(cfg.robot, cfg.gripper)
+    robot = load_robot_from_params(cfg)
     constraint = LearnedSuctionConstraint(
         robot,
         model_path(cfg, cases.headline),

@@ -21,7 +21,7 @@ from gompst.problem import (
     problem_from_dict,
     save_problem,
 )
-from gompst.robot.model import load_robot
+from gompst.robot.model import load_robot_from_params
 
 SEPARATIONS = {"transport_0.8m": 0.8, "transport_0.9m": 0.9, "transport_1.0m": 1.0}
 
@@ -33,7 +33,7 @@ def params():
 
 @pytest.fixture(scope="module")
 def robot(params):
-    return load_robot(params.robot, params.gripper)
+    return load_robot_from_params(params)
 
 
 @pytest.fixture(scope="module")

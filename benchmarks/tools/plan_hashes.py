@@ -33,12 +33,19 @@ from gompst.planner.qp import QPCache
 from gompst.robot.model import load_robot_from_params
 
 try:  # the same script runs on commits before and after the planner's public API moved
-    from gompst.planner import PlanRequest, plan
+    from gompst.config import settings
+    from gompst.planner import PlannerSettings, PlanRequest, plan
     from gompst.problem import load_problem
-except ImportError:
-    from gompst.experiments.problems import load_problem
 
+    def planner_config(params):
+        return settings(params, "planner", PlannerSettings)
+
+except ImportError:  # before: plan(request, robot, params)
+    from gompst.experiments.problems import load_problem
     from gompst.planner.plan import PlanRequest, plan
+
+    def planner_config(params):
+        return params
 
 
 def plan_fingerprint(result) -> str:
@@ -79,6 +86,7 @@ def main() -> None:
     if missing:
         sys.exit(f"model files not found: {missing}")
     robot = load_robot_from_params(params)
+    config = planner_config(params)
     problems = {c.problem: load_problem(problem_path(params, c.problem)) for c in cases}
     cache = QPCache(max_entries=64)
     total = hashlib.sha256()
@@ -92,7 +100,7 @@ def main() -> None:
             d_safe=case.variant.d_safe,
             t_step_s=float(params.planner.t_step_s),
         )
-        result = plan(request, robot, params, cache=cache)
+        result = plan(request, robot, config, cache=cache)
         fingerprint = plan_fingerprint(result)
         line = (
             f"{case.plan_id} {fingerprint} {result.status.value} H={result.horizon} "

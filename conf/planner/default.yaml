@@ -1,6 +1,7 @@
-# The time-optimising SQP planner (src/gompst/planner, docs/planner.md).
+# The time-optimising SQP planner (src/gompst/planner, docs/planner.md): gompst.planner.
+# PlannerSettings / SQPSettings, built by gompst.config.settings. Every knob has its value here only.
 t_step_s: 0.024                # waypoint spacing, an integer multiple of the 8 ms controller period
-d_safe: 0.5                    # GOMP-ST threshold on g_theta (headline variant)
+d_safe: 0.5                    # GOMP-ST threshold on g_theta (headline variant; `gompst plan` default)
 h: 6                           # GOMP-ST history length of the headline model
 collision_margin_m: 0.01       # signed distance kept between robot/gripper/block and every obstacle
 pairs_per_waypoint: 3          # collision rows per waypoint: the nearest (body, obstacle) pairs
@@ -11,6 +12,7 @@ reference_start: true          # suction presets: start from the J-GOMP motion a
 warm_from_failures: true       # growing H: start from the last failed shorter horizon, slowed down
 horizon_gallop: true           # step down from a feasible H by 1, 2, 4, ... (else by 1)
 scaled_estimate: false         # opt-in start at the slowed-down J-GOMP estimate (docs/planner.md)
+min_acceleration_estimate: false  # with scaled_estimate: refine it by minimum-acceleration QPs
 cold_retries: 0                # retries of a warm failure just below the answer from cold
 solver: CLARABEL               # QP solver (OSQP measured unreliable here: docs/planner.md)
 solver_options:                # Clarabel settings for every QP (benchmarks/README.md)
@@ -18,15 +20,31 @@ solver_options:                # Clarabel settings for every QP (benchmarks/READ
   tol_gap_abs: 1.0e-6          # (default 1e-8) 15 -> 13.6 interior-point iterations per QP;
   tol_gap_rel: 1.0e-6          # feasibility tolerances stay at 1e-8 (benchmarks/README.md)
 sqp:                           # trust region / l1 penalty (gompst.planner.sqp.SQPSettings)
-  max_iterations: 25
+  max_iterations: 25           # per horizon, warm-started
+  cold_max_iterations: 8       # per horizon without a feasible neighbour (retried warm later)
   trust_initial: 0.3           # trust box in units of (1 rad, qd_max, qdd_max)
-  penalty_initial: 1.0e5
-  penalty_max: 1.0e8
+  trust_min: 1.0e-3            # below it the SQP stops (done, or raise the penalty)
+  trust_max: 2.0
+  trust_grow: 2.0              # trust box x this after a step with ratio >= grow_ratio
+  trust_shrink: 0.3            # ... and x this after a rejected step
+  accept_ratio: 0.1            # accept a step at actual / predicted merit decrease >= this
+  grow_ratio: 0.75
+  penalty_initial: 1.0e5       # l1 penalty mu on the non-linear violations
+  penalty_growth: 10.0         # mu x this when stalled while infeasible ...
+  penalty_max: 1.0e8           # ... up to this, then the horizon is infeasible
   constraint_tol: 1.0e-4       # accepted non-linear violation (m, m/s^2 or logit)
-  group_margins:               # the QP aims this far inside a group's bound (row units; else 1e-3)
+  linear_tol: 1.0e-7           # accepted linear-row residual of a warm start checked without a QP
+  linearisation_margin: 1.0e-3 # the QP aims this far inside a bound (row units) ...
+  group_margins:               # ... or this far for the named groups
     learned_suction: 0.03      # logit: odds x 0.97 (0.1 saved more QPs, lengthened grid answers)
+  improvement_tol: 1.0e-5      # a predicted decrease below this is negligible
+  projection_trust: 1.0e3      # iteration 0: effectively unbounded trust box (a projection)
+  projection_trust_retry: 10.0 # ... retried with this box after a numerical solver failure
+  stall_ratio: 0.95            # crawling: worst violation not below this x its value ...
+  stall_window: 5              # ... this many accepted steps ago
   extrapolate_limit: true      # stop a horizon whose violation falls too slowly for the limit
   extrapolate_factor: 2.0      # ... i.e. would need more than this x the iterations left
   extrapolate_window: 3        # ... judged over this many accepted steps
+  stop_when_feasible: true     # return at the first accepted iterate that satisfies every row
   backtrack_steps: [0.5, 0.25] # fractions of a rejected step tried before the trust box shrinks
   lazy_trials: true            # trial points: cheapest group first, stop once rejected (same steps)

@@ -1,4 +1,5 @@
-"""Configuration: compose ``conf/`` with Hydra and read the committed ``params.yaml``.
+"""Configuration: compose ``conf/`` with Hydra, read the committed ``params.yaml``, and build the
+typed settings objects library code takes.
 
 Stages never use ``@hydra.main`` (DVC composes ``conf/`` itself on ``dvc exp run`` and overwrites
 ``params.yaml``); they call :func:`load_params`. :func:`compose_params` reproduces DVC's
@@ -10,15 +11,27 @@ the headline). Every stage and command works on one regime: :func:`regime_view` 
 :func:`load_params`) puts that regime's cell at ``cell``, its name at ``regime``, and replaces
 ``{regime}`` in every string value by the name, so ``paths.raw: data/{regime}/raw`` becomes
 ``data/paper/raw``. ``dvc.yaml`` spells the same folders with ``${item}``.
+
+Library code never reads the composed config: it takes settings dataclasses (e.g.
+``gompst.planner.PlannerSettings``) that :func:`settings` builds from one config group, as an
+OmegaConf structured config: an unknown key, a value of the wrong type or a missing one raises
+:class:`ConfigError` naming the key. The dataclasses carry no defaults; every value lives in
+``conf/`` (a new knob is one YAML line and one field).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import types
+import typing
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+T = TypeVar("T")
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -154,6 +167,79 @@ def get_float(
         raise ConfigError(f"config key '{key}' must be >= {minimum}, got {value}")
     if maximum is not None and value > maximum:
         raise ConfigError(f"config key '{key}' must be <= {maximum}, got {value}")
+    return value
+
+
+def settings(cfg: Any, key: str, cls: type[T], **extra: Any) -> T:
+    """The settings dataclass ``cls`` built from the config group at dotted ``key`` of ``cfg``
+    (a composed config or a plain mapping), plus ``extra`` fields given by the caller (values
+    that live in another group, e.g. a seed). Every field must be present, of its annotated type
+    (ints are accepted for floats; lists become tuples where the field says ``tuple``), and no
+    other key may be. Raises :class:`ConfigError` naming the key; a ``ValueError`` of the
+    dataclass's own checks (``__post_init__``) is re-raised as a ``ConfigError`` naming the group.
+    """
+    node = OmegaConf.select(OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg, key)
+    if node is None:
+        raise ConfigError(f"config key '{key}' is missing")
+    if not OmegaConf.is_dict(node):
+        raise ConfigError(f"config key '{key}' must be a mapping")
+    values = OmegaConf.to_container(node, resolve=True)
+    schema = _schema(cls)
+    name = key
+    try:
+        for name, value in {**values, **extra}.items():  # type: ignore[dict-item]
+            schema = OmegaConf.merge(schema, {name: value})  # one key at a time: named on error
+        name = key
+        plain = OmegaConf.to_container(schema, throw_on_missing=True)
+    except OmegaConfBaseException as exc:
+        full = getattr(exc, "full_key", None)
+        where = f"{key}.{full}" if full else (key if name == key else f"{key}.{name}")
+        reason = str(exc).splitlines()[0]
+        if type(exc).__name__ == "MissingMandatoryValue":
+            reason = "missing"
+        raise ConfigError(f"config key '{where}': {reason}") from None
+    try:
+        return _instantiate(cls, plain)  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise ConfigError(f"config group '{key}': {exc}") from None
+
+
+def _schema(cls: type) -> DictConfig:
+    """The structured config of ``cls``, writable (a frozen dataclass gives read-only nodes, which
+    a merge cannot fill), with its nested settings dataclasses in place (a nested field without a
+    default is one missing node, which a merge would create read-only)."""
+    node = OmegaConf.structured(cls)
+    OmegaConf.set_readonly(node, False)
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            node[f.name] = _schema(hints[f.name])
+            OmegaConf.set_readonly(node[f.name], False)
+    return node
+
+
+def _instantiate(cls: type[T], values: dict[str, Any]) -> T:
+    """``cls(**values)`` with nested dataclasses built recursively and lists turned into tuples
+    where the annotation says ``tuple`` (OmegaConf hands out lists)."""
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        value = values[f.name]
+        kwargs[f.name] = _convert(hints[f.name], value)
+    return cls(**kwargs)
+
+
+def _convert(hint: Any, value: Any) -> Any:
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(hint) if a is not type(None)]
+        return value if value is None or len(options) != 1 else _convert(options[0], value)
+    if dataclasses.is_dataclass(hint) and isinstance(value, dict):
+        return _instantiate(hint, value)  # type: ignore[arg-type]
+    if origin is tuple and isinstance(value, list):
+        args = typing.get_args(hint)
+        inner = args[0] if len(args) == 2 and args[1] is Ellipsis else None
+        return tuple(_convert(inner, v) if inner is not None else v for v in value)
     return value
 
 

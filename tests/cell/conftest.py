@@ -8,7 +8,7 @@ import pytest
 from gompst.cell.lift import LiftRunner
 from gompst.cell.params import CellParams
 from gompst.config import compose_params, regime_view, regimes
-from gompst.robot.model import RobotModel, load_robot
+from gompst.robot.model import RobotModel, load_robot_from_params
 
 
 @pytest.fixture(scope="session")
@@ -44,7 +44,7 @@ def paper_runner(robot) -> LiftRunner:
 
 @pytest.fixture(scope="session")
 def robot(params) -> RobotModel:
-    return load_robot(params.robot, params.gripper)
+    return load_robot_from_params(params)
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gompst.config import REPO_ROOT, load_params
-from gompst.robot.model import load_robot
+from gompst.robot.model import load_robot_from_params
 
 
 @pytest.fixture(scope="session")
@@ -16,7 +16,7 @@ def params():
 
 @pytest.fixture(scope="session")
 def robot(params):
-    return load_robot(params.robot, params.gripper)
+    return load_robot_from_params(params)
 
 
 def random_trajectory(robot, n: int, seed: int, scale: float = 1.0):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
+from gompst.config import settings
 from gompst.constraints.analytic import (
     MultimodalConstraint,
     UnimodalConstraint,
@@ -21,12 +22,15 @@ from gompst.constraints.multimodal_model import (
     solve_quasi_static,
 )
 from gompst.constraints.suction import load_angle
+from gompst.robot.model import GripperSpec, ObjectSettings
 from gompst.robot.specific_force import specific_force
 
 
 @pytest.fixture(scope="module")
 def sheet(params):
-    return SuctionDatasheet.from_config(params.gripper, params.object)
+    return SuctionDatasheet.from_settings(
+        settings(params, "gripper", GripperSpec), settings(params, "object", ObjectSettings)
+    )
 
 
 def lp_holds(sheet: SuctionDatasheet, mass_kg: float, s: np.ndarray) -> bool:
@@ -109,7 +113,9 @@ def test_solver_agrees_with_linear_program(sheet):
 
 def test_tall_block_fails_by_moment_and_stays_within_lp(params):
     # A light, tall block (low density): moment imbalance before sliding at shear loads.
-    sheet = SuctionDatasheet.from_config(params.gripper, {**params.object, "density_kg_m3": 400.0})
+    sheet = SuctionDatasheet.from_gripper(
+        settings(params, "gripper", GripperSpec), params.object.footprint_m, 400.0
+    )
     s = load_vectors(np.array(math.radians(80)), np.array(25.0), 0.0)
     sol = solve_quasi_static(sheet, 1.5, s)
     assert bool(sol.moment_imbalance)

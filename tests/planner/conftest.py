@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 import torch
 
-from gompst.config import load_params
+from gompst.config import load_params, settings
 from gompst.learn.mlp import SuctionMLP, input_size
 from gompst.learn.modelfile import ModelCard, save_model
-from gompst.planner.qp import QPCache
+from gompst.planner import PlannerSettings, QPCache
+from gompst.problem import JointGoal, Problem
 from gompst.robot.model import load_robot_from_params
 
 SHEAR_THRESHOLD_M_S2 = 2.0
@@ -78,6 +79,23 @@ def params():
 @pytest.fixture(scope="session")
 def robot(params):
     return load_robot_from_params(params)
+
+
+@pytest.fixture(scope="session")
+def planner_settings(params):
+    """The committed ``planner`` settings."""
+    return settings(params, "planner", PlannerSettings)
+
+
+def make_joint_problem(start, goal, obstacles=(), name="test") -> Problem:
+    """A problem with a joint goal and the paper's block (100 mm footprint, steel)."""
+    return Problem(name, start, JointGoal(goal), tuple(obstacles), (0.100, 0.100), 7850.0)
+
+
+@pytest.fixture(scope="session")
+def joint_problem():
+    """The :func:`make_joint_problem` function (a fixture, see ``shear_probability``)."""
+    return make_joint_problem
 
 
 @pytest.fixture(scope="session")

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gompst.planner import PlanRequest, plan
 from gompst.planner.feasibility import check_feasibility
-from gompst.planner.plan import PlanRequest, plan
 
 
 @pytest.fixture(scope="module")
-def free_plan(robot, params, qp_cache):
+def free_plan(robot, planner_settings, joint_problem, qp_cache):
     start = robot.home_q + np.array([-0.6, 0.2, -0.3, 0.4, 0.1, -0.5])
     goal = robot.home_q + np.array([0.7, -0.2, 0.3, -0.3, -0.2, 0.6])
-    res = plan(PlanRequest({"start_q": start, "goal_q": goal}), robot, params, cache=qp_cache)
+    res = plan(PlanRequest(joint_problem(start, goal)), robot, planner_settings, cache=qp_cache)
     assert res.feasible
     return res.trajectory, start, goal
 

@@ -6,11 +6,11 @@ import numpy as np
 import pinocchio as pin
 
 from gompst.config import REPO_ROOT
-from gompst.planner.plan import PlanRequest, plan
+from gompst.planner import PlanRequest, plan
 from gompst.problem import PoseGoal, load_problem
 
 
-def test_pose_goal_reached_with_free_yaw(robot, params, qp_cache):
+def test_pose_goal_reached_with_free_yaw(robot, planner_settings, qp_cache):
     base = load_problem(REPO_ROOT / "conf/problem/files/transport_0.9m.yaml")
     target = robot.tool_pose(base.goal.q)
     # same position and tool z, a different yaw about tool z: still the same goal for suction
@@ -23,7 +23,7 @@ def test_pose_goal_reached_with_free_yaw(robot, params, qp_cache):
         obstacles=base.obstacles,
         footprint_m=base.footprint_m,
     )
-    res = plan(PlanRequest(problem, "jgomp", mass_kg=1.5), robot, params, cache=qp_cache)
+    res = plan(PlanRequest(problem, "jgomp", mass_kg=1.5), robot, planner_settings, cache=qp_cache)
     assert res.feasible, res.reason
     reached = robot.tool_pose(res.trajectory.q[-1])
     np.testing.assert_allclose(reached.translation, target.translation, atol=1e-5)

@@ -14,10 +14,11 @@ import json
 import numpy as np
 import pytest
 
-from gompst.config import REPO_ROOT
+from gompst.config import REPO_ROOT, settings
 from gompst.constraints.multimodal_model import SuctionDatasheet, fit_multimodal
-from gompst.planner.plan import PlanRequest, plan
+from gompst.planner import PlanRequest, plan
 from gompst.problem import load_problem
+from gompst.robot.model import GripperSpec, ObjectSettings
 from gompst.robot.specific_force import specific_force
 
 PROBLEMS = ("transport_0.8m", "transport_0.9m", "transport_1.0m")
@@ -32,7 +33,9 @@ def _problem(name):
 
 @pytest.fixture(scope="module")
 def analytic_file(tmp_path_factory, params):
-    sheet = SuctionDatasheet.from_config(params.gripper, params.object)
+    sheet = SuctionDatasheet.from_settings(
+        settings(params, "gripper", GripperSpec), settings(params, "object", ObjectSettings)
+    )
     fit = fit_multimodal(sheet, 1.5)
     entry = fit.to_json()
     entry["a_fail_unimodal_m_s2"] = A_FAIL
@@ -49,17 +52,17 @@ def shear5_path(tmp_path_factory, shear_model_writer):
     return path
 
 
-def _plan(robot, params, cache, problem, planner, model=None, d_safe=None):
+def _plan(robot, planner_settings, cache, problem, planner, model=None, d_safe=None):
     req = PlanRequest(problem, planner, mass_kg=1.5, model_path=model, d_safe=d_safe)
-    res = plan(req, robot, params, cache=cache)
+    res = plan(req, robot, planner_settings, cache=cache)
     assert res.feasible, res.reason
     return res
 
 
-def test_gompfit_unimodal_holds_at_every_waypoint(robot, params, qp_cache, analytic_file):
+def test_gompfit_unimodal_holds_at_every_waypoint(robot, planner_settings, qp_cache, analytic_file):
     problem = _problem("transport_0.8m")
-    jg = _plan(robot, params, qp_cache, problem, "jgomp").trajectory
-    res = _plan(robot, params, qp_cache, problem, "gompfit-unimodal", analytic_file[0])
+    jg = _plan(robot, planner_settings, qp_cache, problem, "jgomp").trajectory
+    res = _plan(robot, planner_settings, qp_cache, problem, "gompfit-unimodal", analytic_file[0])
     t = res.trajectory
     norm = np.linalg.norm(specific_force(robot, t.q, t.qd, t.qdd), axis=1)
     assert norm.max() <= A_FAIL + TOL
@@ -68,9 +71,13 @@ def test_gompfit_unimodal_holds_at_every_waypoint(robot, params, qp_cache, analy
     assert norm.max() > A_FAIL - 1.0
 
 
-def test_gompfit_multimodal_holds_at_every_waypoint(robot, params, qp_cache, analytic_file):
+def test_gompfit_multimodal_holds_at_every_waypoint(
+    robot, planner_settings, qp_cache, analytic_file
+):
     path, coeffs, theta_max = analytic_file
-    res = _plan(robot, params, qp_cache, _problem("transport_0.9m"), "gompfit-multimodal", path)
+    res = _plan(
+        robot, planner_settings, qp_cache, _problem("transport_0.9m"), "gompfit-multimodal", path
+    )
     t = res.trajectory
     s = specific_force(robot, t.q, t.qd, t.qdd)
     theta = np.arctan2(np.hypot(s[:, 0], s[:, 1]), -s[:, 2])
@@ -78,8 +85,12 @@ def test_gompfit_multimodal_holds_at_every_waypoint(robot, params, qp_cache, ana
     assert np.all(np.linalg.norm(s, axis=1) <= limit + TOL)
 
 
-def test_gompst_holds_at_every_waypoint(robot, params, qp_cache, shear5_path, shear_probability):
-    res = _plan(robot, params, qp_cache, _problem("transport_1.0m"), "gompst", shear5_path, 0.3)
+def test_gompst_holds_at_every_waypoint(
+    robot, planner_settings, qp_cache, shear5_path, shear_probability
+):
+    res = _plan(
+        robot, planner_settings, qp_cache, _problem("transport_1.0m"), "gompst", shear5_path, 0.3
+    )
     t = res.trajectory
     s = specific_force(robot, t.q, t.qd, t.qdd)
     idx = np.maximum(np.arange(len(s))[:, None] - 5 + np.arange(6)[None, :], 0)
@@ -89,10 +100,10 @@ def test_gompst_holds_at_every_waypoint(robot, params, qp_cache, shear5_path, sh
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
-def test_lower_d_safe_is_never_faster(robot, params, qp_cache, shear5_path, name):
+def test_lower_d_safe_is_never_faster(robot, planner_settings, qp_cache, shear5_path, name):
     problem = _problem(name)
     times = [
-        _plan(robot, params, qp_cache, problem, "gompst", shear5_path, d).motion_time_s
+        _plan(robot, planner_settings, qp_cache, problem, "gompst", shear5_path, d).motion_time_s
         for d in (0.9, 0.5, 0.05)
     ]
     assert times == sorted(times), times
@@ -101,35 +112,30 @@ def test_lower_d_safe_is_never_faster(robot, params, qp_cache, shear5_path, name
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
-def test_lower_acceleration_bound_is_never_faster(robot, params, qp_cache, name):
+def test_lower_acceleration_bound_is_never_faster(robot, planner_settings, qp_cache, name):
     problem = _problem(name)
     slow = dataclasses.replace(robot, qdd_max=0.6 * robot.qdd_max)
-    fast = _plan(robot, params, qp_cache, problem, "jgomp").motion_time_s
-    slower = _plan(slow, params, qp_cache, problem, "jgomp").motion_time_s
+    fast = _plan(robot, planner_settings, qp_cache, problem, "jgomp").motion_time_s
+    slower = _plan(slow, planner_settings, qp_cache, problem, "jgomp").motion_time_s
     assert slower > fast
 
 
-def test_scaled_start_is_feasible_and_not_slower(robot, params, qp_cache, shear5_path):
+def test_scaled_start_is_feasible_and_not_slower(robot, planner_settings, qp_cache, shear5_path):
     """The (opt-in) time-scaled J-GOMP start of a constrained search gives a trajectory that
     passes the independent check, no slower than the Ruckig-started search, and torch's thread
     count is left as it was (the learned constraint runs single-threaded inside)."""
     import torch
 
-    from gompst.planner.plan import PlannerSettings
-
     threads = torch.get_num_threads()
     problem = _problem("transport_0.8m")
     req = PlanRequest(problem, "gompst", mass_kg=1.5, model_path=shear5_path, d_safe=0.05)
-    base = PlannerSettings.from_config(params)
-    new = plan(
-        req, robot, params, cache=qp_cache, settings=dataclasses.replace(base, scaled_estimate=True)
-    )
+    base = planner_settings
+    new = plan(req, robot, dataclasses.replace(base, scaled_estimate=True), cache=qp_cache)
     old = plan(
         req,
         robot,
-        params,
+        dataclasses.replace(base, scaled_estimate=False, horizon_gallop=False),
         cache=qp_cache,
-        settings=dataclasses.replace(base, scaled_estimate=False, horizon_gallop=False),
     )
     assert new.feasible, new.reason
     assert old.feasible, old.reason

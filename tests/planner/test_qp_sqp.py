@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gompst.planner import PlanRequest, plan
 from gompst.planner.horizon import (
     failure_start,
     interpolate_warm_start,
     ruckig_time_optimal,
     search_horizon,
 )
-from gompst.planner.plan import PlanRequest, plan
 from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure, TransportQP
-from gompst.planner.sqp import SQPSettings, default_trust_scale, hopeless_rate, run_sqp
+from gompst.planner.sqp import default_trust_scale, hopeless_rate, run_sqp
 
 
 def _limits(robot, dt=0.024):
@@ -113,14 +113,15 @@ def test_search_reports_none_when_nothing_fits():
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_jgomp_matches_ruckig_time_optimal_motion(robot, params, qp_cache, seed):
+def test_jgomp_matches_ruckig_time_optimal_motion(
+    robot, planner_settings, joint_problem, qp_cache, seed
+):
     """Free space: J-GOMP's motion time is within one t_step of Ruckig's time-optimal motion."""
     rng = np.random.default_rng(100 + seed)
     start = robot.home_q + rng.uniform(-1.2, 1.2, 6)
     goal = robot.home_q + rng.uniform(-1.2, 1.2, 6)
-    res = plan(
-        PlanRequest({"start_q": start, "goal_q": goal}, "jgomp"), robot, params, cache=qp_cache
-    )
+    request = PlanRequest(joint_problem(start, goal), "jgomp")
+    res = plan(request, robot, planner_settings, cache=qp_cache)
     assert res.feasible, res.reason
     t_r = ruckig_time_optimal(start, goal, robot.qd_max, robot.qdd_max, robot.qddd_max)
     dt = res.trajectory.t_step_s
@@ -206,7 +207,7 @@ def test_linear_violation_measures_the_linear_constraints(robot):
     assert qp.linear_violation(tail) >= 0.05 - 1e-9
 
 
-def test_sqp_returns_a_feasible_warm_start_without_a_qp(robot):
+def test_sqp_returns_a_feasible_warm_start_without_a_qp(robot, planner_settings):
     """A warm start that satisfies every constraint is returned as it is, with no QP solve (the
     projection would have moved it to the minimum-acceleration motion)."""
     qp = TransportQP(QPStructure(32, ()))
@@ -216,13 +217,13 @@ def test_sqp_returns_a_feasible_warm_start_without_a_qp(robot):
     qp.set_iterate(np.zeros((32, 18)), np.full((32, 18), 1e3), 1.0, [])
     x = qp.solve().x
     scale = default_trust_scale(robot.qd_max, robot.qdd_max)
-    res = run_sqp(qp, [], x, scale, SQPSettings())
+    res = run_sqp(qp, [], x, scale, planner_settings.sqp)
     assert res.feasible
     assert res.qp_solves == 0
     np.testing.assert_array_equal(res.x, x)
     off = x.copy()
     off[5, 0] += 1e-3  # not dynamically consistent: projected by one QP
-    res = run_sqp(qp, [], off, scale, SQPSettings())
+    res = run_sqp(qp, [], off, scale, planner_settings.sqp)
     assert res.feasible
     assert res.qp_solves == 1
 

@@ -7,18 +7,21 @@ here with an *exact*, all-pairs collision model built separately from the planne
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from gompst.planner import PlanRequest, PlanStatus, plan
 from gompst.planner.feasibility import check_feasibility
-from gompst.planner.plan import PlannerSettings, PlanRequest, PlanStatus, plan
+from gompst.problem import JointGoal, Problem
 from gompst.robot.collision import Box, CollisionModel
 from gompst.robot.model import BlockSpec
 
 MARGIN = 0.01
 
 
-def random_problem(robot, rng: np.random.Generator, max_boxes: int) -> dict:
+def random_problem(robot, rng: np.random.Generator, max_boxes: int) -> Problem:
     """Random joint-space start/goal (reachable by construction) and up to ``max_boxes`` boxes
     near the tool's path, mostly below it (the motion must lift over them). Boxes are redrawn a
     few times to clear the start and goal (so most problems are solvable), except on one draw in
@@ -43,10 +46,10 @@ def random_problem(robot, rng: np.random.Generator, max_boxes: int) -> dict:
             if keep_any or clear:
                 break
         boxes.append(box)
-    return {"name": "random", "start_q": start, "goal_q": goal, "obstacles": boxes}
+    return Problem("random", start, JointGoal(goal), tuple(boxes), (0.1, 0.1), 7850.0)
 
 
-def _run(robot, params, qp_cache, seed, max_boxes, shear_model_path):
+def _run(robot, planner_settings, qp_cache, seed, max_boxes, shear_model_path):
     """Plan one random problem (J-GOMP, every 4th GOMP-ST); check the result independently."""
     rng = np.random.default_rng(seed)
     problem = random_problem(robot, rng, max_boxes)
@@ -58,8 +61,10 @@ def _run(robot, params, qp_cache, seed, max_boxes, shear_model_path):
         model_path=shear_model_path if use_gompst else None,
         d_safe=float(rng.uniform(0.2, 0.8)) if use_gompst else None,
     )
-    settings = PlannerSettings(collision_margin_m=MARGIN, max_motion_time_s=2.0)
-    res = plan(request, robot, params, cache=qp_cache, settings=settings)
+    settings = dataclasses.replace(
+        planner_settings, collision_margin_m=MARGIN, max_motion_time_s=2.0
+    )
+    res = plan(request, robot, settings, cache=qp_cache)
     assert res.status in (PlanStatus.FEASIBLE, PlanStatus.INFEASIBLE)
     assert np.isfinite(res.compute_time_s)
     assert res.qp_solves >= 0
@@ -72,8 +77,8 @@ def _run(robot, params, qp_cache, seed, max_boxes, shear_model_path):
         assert np.all(np.isfinite(arr))
     block = BlockSpec.steel(1.5, (0.1, 0.1), 7850.0)
     exact = None
-    if problem["obstacles"]:
-        model = CollisionModel.build(robot, block, problem["obstacles"], broad_phase_m=np.inf)
+    if problem.obstacles:
+        model = CollisionModel.build(robot, block, list(problem.obstacles), broad_phase_m=np.inf)
 
         class _All:
             pair_names = model.pair_names
@@ -98,8 +103,8 @@ def _run(robot, params, qp_cache, seed, max_boxes, shear_model_path):
         qd_max=robot.qd_max,
         qdd_max=robot.qdd_max,
         qddd_max=robot.qddd_max,
-        start_q=problem["start_q"],
-        goal_q=problem["goal_q"],
+        start_q=problem.start_q,
+        goal_q=problem.goal.q,
         collision=exact,
         margin_m=MARGIN,
         suction=suction,
@@ -108,9 +113,10 @@ def _run(robot, params, qp_cache, seed, max_boxes, shear_model_path):
     return "feasible"
 
 
-def test_200_random_problems(robot, params, qp_cache, loose_shear_model_path):
+def test_200_random_problems(robot, planner_settings, qp_cache, loose_shear_model_path):
     outcomes = [
-        _run(robot, params, qp_cache, seed, 1, loose_shear_model_path) for seed in range(200)
+        _run(robot, planner_settings, qp_cache, seed, 1, loose_shear_model_path)
+        for seed in range(200)
     ]
     # the generator must exercise both outcomes, mostly feasible ones
     assert outcomes.count("feasible") >= 100
@@ -118,8 +124,11 @@ def test_200_random_problems(robot, params, qp_cache, loose_shear_model_path):
 
 
 @pytest.mark.slow
-def test_1000_random_problems_with_more_boxes(robot, params, qp_cache, loose_shear_model_path):
+def test_1000_random_problems_with_more_boxes(
+    robot, planner_settings, qp_cache, loose_shear_model_path
+):
     outcomes = [
-        _run(robot, params, qp_cache, seed, 3, loose_shear_model_path) for seed in range(1000, 2000)
+        _run(robot, planner_settings, qp_cache, seed, 3, loose_shear_model_path)
+        for seed in range(1000, 2000)
     ]
     assert outcomes.count("feasible") >= 400

@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 from gompst.config import REPO_ROOT
-from gompst.planner.plan import PlannerSettings, PlanRequest, plan
+from gompst.planner import PlanRequest, plan
 from gompst.planner.qp import QPCache
-from gompst.planner.sqp import SQPSettings
 from gompst.problem import load_problem
 from gompst.robot.specific_force import specific_force
 
@@ -33,13 +32,9 @@ def _request(name, model, mass_kg=1.5):
     return PlanRequest(problem, "gompst", mass_kg=mass_kg, model_path=model, d_safe=D_SAFE)
 
 
-def _plans(robot, params, cache, model, **sqp_changes):
-    base = PlannerSettings.from_config(params)
+def _plans(robot, base, cache, model, **sqp_changes):
     settings = dataclasses.replace(base, sqp=dataclasses.replace(base.sqp, **sqp_changes))
-    return [
-        plan(_request(name, model), robot, params, cache=cache, settings=settings)
-        for name in PROBLEMS
-    ]
+    return [plan(_request(name, model), robot, settings, cache=cache) for name in PROBLEMS]
 
 
 def _assert_same_plan(a, b):
@@ -61,10 +56,10 @@ def _worst_probability(robot, res, shear_probability):
 
 
 def test_backtracking_saves_qp_solves_without_slowing_the_motion(
-    robot, params, qp_cache, shear_path, shear_probability
+    robot, planner_settings, qp_cache, shear_path, shear_probability
 ):
-    with_bt = _plans(robot, params, qp_cache, shear_path)
-    without = _plans(robot, params, qp_cache, shear_path, backtrack_steps=())
+    with_bt = _plans(robot, planner_settings, qp_cache, shear_path)
+    without = _plans(robot, planner_settings, qp_cache, shear_path, backtrack_steps=())
     for a, b in zip(with_bt, without, strict=True):
         assert a.feasible, a.reason
         assert b.feasible, b.reason
@@ -75,12 +70,12 @@ def test_backtracking_saves_qp_solves_without_slowing_the_motion(
 
 
 def test_group_margin_is_per_constraint_and_keeps_the_bound(
-    robot, params, qp_cache, shear_path, shear_probability
+    robot, planner_settings, qp_cache, shear_path, shear_probability
 ):
     """A margin named for the learned rows changes their steps only; any margin still gives
     trajectories within the true bound (the margin aims the QP, the check uses the bound)."""
     for margins in ({}, {"learned_suction": 0.1}, {"collision": 0.005}):
-        for res in _plans(robot, params, qp_cache, shear_path, group_margins=margins):
+        for res in _plans(robot, planner_settings, qp_cache, shear_path, group_margins=margins):
             assert res.feasible, res.reason
             assert _worst_probability(robot, res, shear_probability) <= D_SAFE + 1e-3
 
@@ -93,13 +88,13 @@ def test_group_margin_is_per_constraint_and_keeps_the_bound(
         ({"extrapolate_window": -1}, "extrapolate_window"),
     ],
 )
-def test_sqp_settings_reject_bad_step_rules(change, message):
+def test_sqp_settings_reject_bad_step_rules(planner_settings, change, message):
     with pytest.raises(ValueError, match=message):
-        SQPSettings(**change)
+        dataclasses.replace(planner_settings.sqp, **change)
 
 
 def test_lazy_trial_points_change_no_decision_and_save_evaluations(
-    robot, params, shear_path, monkeypatch
+    robot, planner_settings, shear_path, monkeypatch
 ):
     """Evaluating a trial point's groups cheapest first and stopping once the partial merit (a
     lower bound) fails the test gives bit-identical plans with fewer constraint evaluations.
@@ -116,9 +111,9 @@ def test_lazy_trial_points_change_no_decision_and_save_evaluations(
             return _original(self, q, qd, qdd)
 
         monkeypatch.setattr(cls, "evaluate", counted)
-    lazy = _plans(robot, params, QPCache(), shear_path)
+    lazy = _plans(robot, planner_settings, QPCache(), shear_path)
     n_lazy, calls["n"] = calls["n"], 0
-    full = _plans(robot, params, QPCache(), shear_path, lazy_trials=False)
+    full = _plans(robot, planner_settings, QPCache(), shear_path, lazy_trials=False)
     n_full = calls["n"]
     for a, b in zip(lazy, full, strict=True):
         assert a.feasible, a.reason
@@ -126,16 +121,18 @@ def test_lazy_trial_points_change_no_decision_and_save_evaluations(
     assert n_lazy < n_full, (n_lazy, n_full)
 
 
-def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(robot, params, shear_path):
+def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(
+    robot, planner_settings, shear_path
+):
     """The same request planned first in a fresh cache and then after other problems (at other
     masses, same QP structures) gives the bit-identical trajectory: each plan starts its cached
     QPs from a fresh Clarabel solver, whose scaling comes from that plan's own data."""
     target = _request("transport_0.9m", shear_path)
-    alone = plan(target, robot, params, cache=QPCache())
+    alone = plan(target, robot, planner_settings, cache=QPCache())
     cache = QPCache()
     for name, mass in (("transport_0.8m", 1.7), ("transport_0.9m", 1.3), ("transport_1.0m", 1.6)):
-        plan(_request(name, shear_path, mass), robot, params, cache=cache)
-    after = plan(target, robot, params, cache=cache)
+        plan(_request(name, shear_path, mass), robot, planner_settings, cache=cache)
+    after = plan(target, robot, planner_settings, cache=cache)
     assert alone.feasible, alone.reason
     assert after.feasible, after.reason
     _assert_same_plan(after, alone)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from gompst.config import compose_params, regime_view
-from gompst.robot.model import RobotModel, load_robot
+from gompst.robot.model import RobotModel, load_robot_from_params
 
 
 @pytest.fixture(scope="session")
@@ -15,4 +15,4 @@ def params():
 
 @pytest.fixture(scope="session")
 def robot(params) -> RobotModel:
-    return load_robot(params.robot, params.gripper)
+    return load_robot_from_params(params)

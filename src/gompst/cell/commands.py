@@ -62,10 +62,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _robot(params):
     from gompst.config import ConfigError
-    from gompst.robot.model import load_robot
+    from gompst.robot.model import load_robot_from_params
 
     try:
-        return load_robot(params.robot, params.gripper)
+        return load_robot_from_params(params)
     except ConfigError as exc:
         raise BadInput(str(exc)) from None
 

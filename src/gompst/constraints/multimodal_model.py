@@ -24,12 +24,14 @@ otherwise it fails by force imbalance (Σα < 0), moment imbalance (some α_i < 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from gompst.config import ConfigError
+from gompst.robot.model import GripperSpec, ObjectSettings
 
 G0 = 9.80665
 
@@ -52,27 +54,23 @@ class SuctionDatasheet:
     density_kg_m3: float
 
     @classmethod
-    def from_config(cls, gripper_cfg: Any, object_cfg: Any) -> SuctionDatasheet:
-        """From the ``gripper`` and ``object`` config groups (datasheet keys only)."""
-        from gompst.robot.model import GripperSpec
-
-        grip = GripperSpec.from_config(gripper_cfg)
-        for key in ("footprint_m", "density_kg_m3"):
-            if key not in object_cfg:
-                raise ConfigError(f"config key 'object.{key}' is missing")
-        footprint = tuple(float(v) for v in object_cfg["footprint_m"])
-        density = float(object_cfg["density_kg_m3"])
+    def from_gripper(
+        cls, gripper: GripperSpec, footprint_m: Sequence[float], density_kg_m3: float
+    ) -> SuctionDatasheet:
+        """The datasheet of ``gripper`` holding a block of ``footprint_m`` (x, y; m) and
+        ``density_kg_m3``. Raises ``ValueError`` for a non-positive footprint or density."""
+        footprint = tuple(float(v) for v in footprint_m)
         if len(footprint) != 2 or min(footprint) <= 0:
-            raise ConfigError("config key 'object.footprint_m' must be 2 positive numbers")
-        if density <= 0:
-            raise ConfigError("config key 'object.density_kg_m3' must be > 0")
+            raise ValueError(f"block footprint must be 2 positive numbers, got {footprint}")
+        if not density_kg_m3 > 0:
+            raise ValueError(f"block density must be > 0, got {density_kg_m3}")
         return cls(
-            cup_xy_m=grip.cup_positions_tool[:, :2].copy(),
-            cup_area_m2=grip.cup_area_m2,
-            vacuum_kpa_gauge=grip.vacuum_kpa_gauge,
-            friction_mu=grip.friction_mu,
+            cup_xy_m=gripper.cup_positions_tool[:, :2].copy(),
+            cup_area_m2=gripper.cup_area_m2,
+            vacuum_kpa_gauge=gripper.vacuum_kpa_gauge,
+            friction_mu=gripper.friction_mu,
             footprint_m=(footprint[0], footprint[1]),
-            density_kg_m3=density,
+            density_kg_m3=float(density_kg_m3),
         )
 
     def with_vacuum(self, vacuum_kpa_gauge: float) -> SuctionDatasheet:
@@ -81,6 +79,11 @@ class SuctionDatasheet:
         if not (np.isfinite(vacuum_kpa_gauge) and vacuum_kpa_gauge > 0):
             raise ConfigError(f"vacuum must be a positive number of kPa, got {vacuum_kpa_gauge}")
         return replace(self, vacuum_kpa_gauge=float(vacuum_kpa_gauge))
+
+    @classmethod
+    def from_settings(cls, gripper: GripperSpec, block: ObjectSettings) -> SuctionDatasheet:
+        """The datasheet of ``gripper`` and the ``object`` group's blocks."""
+        return cls.from_gripper(gripper, block.footprint_m, block.density_kg_m3)
 
     @property
     def n_cups(self) -> int:

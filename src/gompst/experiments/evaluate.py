@@ -121,10 +121,10 @@ def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalCont
 
 def evaluate_worker(context: EvalContext, tasks: list[EvalTask]) -> list[Row]:
     """Worker entry point: load the robot once, execute every task of the chunk."""
-    from gompst.robot.model import load_robot
+    from gompst.robot.model import load_robot_from_params
 
     cfg = OmegaConf.create(context.params)
-    robot = load_robot(cfg.robot, cfg.gripper)
+    robot = load_robot_from_params(cfg)
     rows: list[Row] = []
     for task in tasks:
         rows.extend(evaluate_case(task, cfg, robot, context))

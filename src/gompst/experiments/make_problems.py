@@ -35,7 +35,7 @@ from gompst.config import REPO_ROOT, get, get_float, load_params
 from gompst.problem import JointGoal, Problem, save_problem
 from gompst.robot.collision import Box, CollisionModel
 from gompst.robot.ik import solve_ik_or_raise
-from gompst.robot.model import BlockSpec, RobotModel, load_robot
+from gompst.robot.model import BlockSpec, RobotModel, load_robot_from_params
 
 LOG = logging.getLogger(__name__)
 
@@ -183,7 +183,7 @@ def generate_problem(robot: RobotModel, gen: Any, object_cfg: Any, separation_m:
 
 
 def generate_all(params: Any) -> list[Problem]:
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
     gen = get(params, "problem.generate", dict)
     from omegaconf import OmegaConf
 

@@ -1,7 +1,7 @@
 """The plan stage's work: compute every plan case's trajectory and tabulate the outcomes.
 
 Each :class:`~gompst.experiments.cases.PlanCase` is planned with
-``gompst.planner.plan.plan(PlanRequest, robot, params)``; its trajectory is written to
+``gompst.planner.plan(PlanRequest, robot, PlannerSettings)``; its trajectory is written to
 ``{paths.plans}/{kind}/{plan_id}.npz`` and one row per case goes to the plans table (columns
 :data:`PLAN_COLUMNS`). An infeasible plan or a planner error is a row with its status and reason,
 never the end of the batch.
@@ -19,7 +19,7 @@ from typing import Any
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from gompst.config import get_float
+from gompst.config import settings
 from gompst.experiments.batch import Row, run_chunks
 from gompst.experiments.cases import PlanCase, model_path, problem_path, variant_record
 
@@ -66,14 +66,20 @@ def _status_name(status: Any) -> str:
 
 
 def plan_case(
-    case: PlanCase, cfg: DictConfig, robot: Any, context: PlanContext, cache: Any = None
+    case: PlanCase,
+    cfg: DictConfig,
+    robot: Any,
+    context: PlanContext,
+    settings: Any,
+    cache: Any = None,
 ) -> Row:
     """Plan one case and write its trajectory; returns its row of the plans table.
 
-    ``cache``: the planner's compiled-QP cache (``gompst.planner.qp.QPCache``), shared by the
-    cases of one worker so each QP structure is compiled once.
+    ``settings``: the planner's (``gompst.planner.PlannerSettings``); ``cache``: its
+    compiled-QP cache (``gompst.planner.QPCache``), shared by the cases of one worker so each QP
+    structure is compiled once.
     """
-    from gompst.planner.plan import PlanRequest, plan
+    from gompst.planner import PlanRequest, plan
     from gompst.problem import load_problem
 
     row: Row = {
@@ -93,9 +99,9 @@ def plan_case(
             mass_kg=row["planning_mass_kg"],
             model_path=model_path(cfg, case.variant),
             d_safe=case.variant.d_safe,
-            t_step_s=get_float(cfg, "planner.t_step_s", minimum=0.0),
+            t_step_s=settings.t_step_s,
         )
-        result = plan(request, robot, cfg, cache=cache)
+        result = plan(request, robot, settings, cache=cache)
     except Exception as exc:  # one bad case must not stop the batch: record it
         logger.warning("plan %s failed: %s", case.plan_id, exc)
         row.update(
@@ -129,14 +135,15 @@ def plan_case(
 
 
 def plan_worker(context: PlanContext, cases: list[PlanCase]) -> list[Row]:
-    """Worker entry point: load the robot once, plan every case of the chunk."""
-    from gompst.planner.qp import QPCache
-    from gompst.robot.model import load_robot
+    """Worker entry point: load the robot and the settings once, plan every case of the chunk."""
+    from gompst.planner import PlannerSettings, QPCache
+    from gompst.robot.model import load_robot_from_params
 
     cfg = OmegaConf.create(context.params)
-    robot = load_robot(cfg.robot, cfg.gripper)
+    robot = load_robot_from_params(cfg)
+    planner = settings(cfg, "planner", PlannerSettings)
     cache = QPCache()
-    return [plan_case(case, cfg, robot, context, cache) for case in cases]
+    return [plan_case(case, cfg, robot, context, planner, cache) for case in cases]
 
 
 def plan_all(
@@ -151,7 +158,11 @@ def plan_all(
 
     Trajectories are written to ``write_dir``; the table's ``trajectory`` column names them in
     ``final_dir`` (the caller moves ``write_dir`` there, e.g. with ``atomic_directory``).
+    Raises :class:`gompst.config.ConfigError` for bad planner settings (before any plan).
     """
+    from gompst.planner import PlannerSettings
+
+    settings(cfg, "planner", PlannerSettings)
     context = PlanContext(
         params=OmegaConf.to_container(cfg, resolve=True),  # type: ignore[arg-type]
         write_dir=str(write_dir),

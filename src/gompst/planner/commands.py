@@ -47,36 +47,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_plan(args: argparse.Namespace) -> CommandResult:
-    from gompst.config import ConfigError, get_float
-    from gompst.planner.plan import PlanInputError, PlanRequest, plan
-    from gompst.robot.model import load_robot
+    from gompst.config import ConfigError, settings
+    from gompst.planner import PlanInputError, PlannerSettings, PlanRequest, plan
+    from gompst.robot.model import ObjectSettings, load_robot_from_params
 
     params = load_params_or_bad_input(args.params)
     problem = load_problem_or_bad_input(args.problem)
     mass = args.mass
     if mass is not None and not mass > 0:
         raise BadInput(f"--mass must be > 0 kg, got {mass}")
-    d_safe = args.d_safe
-    if args.planner == "gompst" and d_safe is None:
-        d_safe = get_float(params, "planner.d_safe", minimum=0.0, maximum=1.0)
-    if args.planner != "jgomp" and mass is None:
-        try:
-            mass = get_float(params, "object.default_mass_kg", minimum=0.0)
-        except ConfigError as exc:
-            raise BadInput(f"--mass is required for {args.planner}: {exc}") from None
-    t_step = args.t_step if args.t_step is not None else get_float(params, "planner.t_step_s")
-    robot = load_robot(params.robot, params.gripper)
+    try:
+        planner = settings(params, "planner", PlannerSettings)
+        if mass is None:  # J-GOMP too: the held block's collision geometry
+            mass = settings(params, "object", ObjectSettings).default_mass_kg
+        robot = load_robot_from_params(params)
+    except ConfigError as exc:
+        raise BadInput(str(exc)) from None
+    t_step = args.t_step if args.t_step is not None else planner.t_step_s
     request = PlanRequest(
         problem=problem,
         planner=args.planner,
         mass_kg=mass,
         model_path=args.model,
-        d_safe=d_safe,
+        d_safe=args.d_safe,  # None: planner.d_safe (GOMP-ST)
         t_step_s=t_step,
     )
     try:
-        result = plan(request, robot, params)
-    except (PlanInputError, ConfigError) as exc:
+        result = plan(request, robot, planner)
+    except PlanInputError as exc:
         raise BadInput(str(exc)) from None
     payload = {
         "feasible": result.feasible,

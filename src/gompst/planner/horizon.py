@@ -38,12 +38,21 @@ import numpy as np
 
 __all__ = [
     "HorizonSearchResult",
+    "StartChoice",
     "failure_start",
     "grown_horizon",
     "interpolate_warm_start",
+    "reference_start",
     "ruckig_time_optimal",
+    "scaled_estimate",
+    "scaled_estimate_start",
     "search_horizon",
 ]
+
+#: ``reference(H) -> (n, 18) | None``: the J-GOMP trajectory at horizon ``H`` (None if it fails)
+Reference = Callable[[int], "np.ndarray | None"]
+#: ``admissible(x, H) -> bool``: whether waypoints ``0..H`` of ``x`` satisfy every suction row
+Admissible = Callable[[np.ndarray, int], bool]
 
 
 def ruckig_time_optimal(
@@ -119,6 +128,88 @@ def failure_start(results: dict, below: list[int]) -> int:
     if any(v is None for v in violation.values()) or violation[last] < violation[below[-2]]:
         return last
     return min(below, key=lambda k: (violation[k], -k))
+
+
+@dataclass(frozen=True)
+class StartChoice:
+    """Where the horizon search starts: at ``horizon``; ``seed = (x, h_ref, h_from)`` is the
+    J-GOMP reference ``x`` (at ``h_ref``) that stands in for a missing feasible solution at the
+    horizons ``≥ h_from`` (interpolated to them); None: no reference."""
+
+    horizon: int
+    seed: tuple[np.ndarray, int, int] | None = None
+
+
+def reference_start(
+    h0: int, h_max: int, growth: float, reference: Reference, admissible: Admissible, tries: int = 3
+) -> StartChoice:
+    """Start of a suction-constrained search (``planner.reference_start``): the J-GOMP motion at
+    ``H_0`` (Ruckig's bound) is what a cold start at ``H_0`` would begin from anyway, and at
+    ``H_0`` it is nearly the only motion there is; if it violates a suction row the search starts
+    one growth step higher, from that motion slowed down, rather than spending a full suction SQP
+    on ``H_0`` first. When the collision-only SQP cannot clear the obstacles at ``H_0`` (it can
+    stall with the arm through a box), the reference is tried at up to ``tries`` growing horizons.
+    No reference at all: start at ``h0`` cold."""
+    h_ref = h0
+    for _ in range(tries):
+        ref = reference(h_ref)
+        if ref is not None:
+            start = h_ref if admissible(ref, h_ref) else grown_horizon(h_ref, growth, h_max)
+            return StartChoice(start, (ref, h_ref, start))
+        h_ref = grown_horizon(h_ref, growth, h_max)
+    return StartChoice(h0)
+
+
+def scaled_estimate(ref: np.ndarray, h_ref: int, h_max: int, admissible: Admissible) -> int | None:
+    """Smallest ``H ≥ h_ref`` at which the uniformly time-scaled ``ref`` (same path; speeds × k,
+    accelerations × k², k = h_ref / H) is ``admissible`` — constraint evaluations only, no QP.
+    Gallop then bisect (admissibility is assumed monotone in the slow-down); None if even
+    ``h_max`` fails."""
+
+    def ok(h: int) -> bool:
+        return admissible(interpolate_warm_start(ref, h_ref, h, h + 1), h)
+
+    if ok(h_ref):
+        return h_ref
+    lo, step = h_ref, 1
+    while True:
+        hi = min(h_max, lo + step)
+        if ok(hi):
+            break
+        if hi >= h_max:
+            return None
+        lo, step = hi, 2 * step
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ok(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def scaled_estimate_start(
+    h0: int,
+    h_max: int,
+    reference: Reference,
+    admissible: Admissible,
+    refine: Callable[[int, int], int] | None = None,
+) -> StartChoice:
+    """Start of a suction-constrained search at the opt-in estimate (``planner.scaled_estimate``):
+    where the J-GOMP motion (the first of ``h0 .. h0 + 3`` that has one), uniformly slowed down,
+    first satisfies the suction rows (:func:`scaled_estimate`; an upper estimate of the answer,
+    usually feasible at once), warm-started from that slowed-down motion. ``refine(h_ref,
+    h_est)`` may lower the estimate (``planner.min_acceleration_estimate``)."""
+    for h_ref in range(h0, min(h0 + 3, h_max) + 1):
+        ref = reference(h_ref)
+        if ref is None:
+            continue
+        h_est = scaled_estimate(ref, h_ref, h_max, admissible)
+        if h_est is None:
+            return StartChoice(h0)
+        start = refine(h_ref, h_est) if refine is not None else h_est
+        return StartChoice(start, (ref, h_ref, h_est))
+    return StartChoice(h0)
 
 
 @dataclass

@@ -80,43 +80,59 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SQPSettings:
-    """Trust-region / penalty parameters. Trust sizes are multiples of ``trust_scale`` (18,).
+    """Trust-region / penalty parameters (``planner.sqp`` in ``conf/planner/default.yaml``, where
+    every value and its reason live). Trust sizes are multiples of ``trust_scale`` (18,) of
+    :func:`run_sqp`; violations and margins are in the units of the constraint rows (m, m/s²,
+    logit).
 
-    ``cold_max_iterations`` caps a solve that starts without a feasible neighbouring horizon
-    (the horizon search retries such a failure warm-started, see ``horizon``).
-    ``group_margins`` maps a constraint name to its own ``linearisation_margin`` (row units);
-    ``extrapolate_window`` is the window of :func:`hopeless_rate` (0: ``stall_window``);
-    ``backtrack_steps`` the fractions of a rejected step tried before the trust box shrinks;
-    ``lazy_trials`` stops evaluating a trial point's groups once its merit is certain to fail the
-    test (the same decisions, fewer evaluations; False evaluates every group, for comparison)."""
+    Iterations: ``max_iterations`` (warm start), ``cold_max_iterations`` (a solve without a
+    feasible neighbouring horizon; the horizon search retries such a failure warm).
+    Trust box: ``trust_initial``, ``trust_min``, ``trust_max``; ``trust_grow`` / ``trust_shrink``
+    factors; a step is accepted at actual / predicted decrease ≥ ``accept_ratio`` and grows the
+    box at ≥ ``grow_ratio``; ``backtrack_steps`` are the fractions (in (0, 1)) of a rejected step
+    tried before the box shrinks; ``improvement_tol`` is the negligible predicted decrease.
+    Penalty μ: ``penalty_initial``, × ``penalty_growth`` up to ``penalty_max``.
+    Tolerances: ``constraint_tol`` (accepted non-linear violation), ``linear_tol`` (of the linear
+    rows when a warm start is checked without a QP); ``linearisation_margin`` (how far inside a
+    bound the QP aims) unless ``group_margins`` names the group (each in [0, 1)).
+    Projection (iteration 0): trust ``projection_trust``, retried with
+    ``projection_trust_retry`` after a numerical failure.
+    Stalls: the worst violation must fall below ``stall_ratio`` × its value ``stall_window``
+    accepted steps earlier. ``extrapolate_limit``: end a horizon whose violation, falling at its
+    rate over ``extrapolate_window`` steps (0: ``stall_window``), would need more than
+    ``extrapolate_factor`` × the iterations left (:func:`hopeless_rate`).
+    ``stop_when_feasible``: return at the first accepted iterate satisfying every row.
+    ``lazy_trials``: evaluate a trial point's groups cheapest first and stop once its merit is
+    certain to fail the test (the same decisions; False evaluates every group, for comparison).
+    """
 
-    max_iterations: int = 25
-    cold_max_iterations: int = 8
-    trust_initial: float = 0.3
-    trust_min: float = 1e-3
-    trust_max: float = 2.0
-    trust_grow: float = 2.0
-    trust_shrink: float = 0.3
-    accept_ratio: float = 0.1
-    grow_ratio: float = 0.75
-    penalty_initial: float = 1e5
-    penalty_growth: float = 10.0
-    penalty_max: float = 1e8
-    constraint_tol: float = 1e-4
-    linear_tol: float = 1e-7
-    linearisation_margin: float = 1e-3
-    group_margins: dict = field(default_factory=lambda: {"learned_suction": 0.03})
-    improvement_tol: float = 1e-5
-    projection_trust: float = 1e3
-    projection_trust_retry: float = 10.0
-    stall_ratio: float = 0.95
-    stall_window: int = 5
-    extrapolate_limit: bool = True
-    extrapolate_factor: float = 2.0
-    extrapolate_window: int = 3
-    stop_when_feasible: bool = True
-    backtrack_steps: tuple[float, ...] = (0.5, 0.25)
-    lazy_trials: bool = True
+    max_iterations: int
+    cold_max_iterations: int
+    trust_initial: float
+    trust_min: float
+    trust_max: float
+    trust_grow: float
+    trust_shrink: float
+    accept_ratio: float
+    grow_ratio: float
+    penalty_initial: float
+    penalty_growth: float
+    penalty_max: float
+    constraint_tol: float
+    linear_tol: float
+    linearisation_margin: float
+    group_margins: dict[str, float]
+    improvement_tol: float
+    projection_trust: float
+    projection_trust_retry: float
+    stall_ratio: float
+    stall_window: int
+    extrapolate_limit: bool
+    extrapolate_factor: float
+    extrapolate_window: int
+    stop_when_feasible: bool
+    backtrack_steps: tuple[float, ...]
+    lazy_trials: bool
 
     def __post_init__(self) -> None:
         for name, margin in self.group_margins.items():
@@ -219,7 +235,7 @@ def run_sqp(
     constraints: Sequence[TrajectoryConstraint],
     x_init: np.ndarray,
     trust_scale: np.ndarray,
-    settings: SQPSettings = SQPSettings(),
+    settings: SQPSettings,
 ) -> SQPResult:
     """Solve the SQP at the horizon already set on ``qp`` (``qp.set_problem``), from ``x_init``.
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from gompst.config import ConfigError
+from gompst.config import ConfigError, settings
 
 URDF_RELATIVE = Path("robots/ur_description/urdf/ur5_robot.urdf")
 JOINT_NAMES = (
@@ -48,6 +48,38 @@ def example_robot_data_dir() -> Path:
 
 
 @dataclass(frozen=True)
+class RobotSettings:
+    """The ``robot`` config group: the controller period (s), the frame names, and the limits
+    the planner uses (6 joints each; velocity and effort are capped by the URDF's)."""
+
+    name: str
+    control_period_s: float
+    tool_frame: str
+    flange_frame: str
+    effort_limit_nm: tuple[float, ...]
+    velocity_limit_rad_s: tuple[float, ...]
+    acceleration_limit_rad_s2: tuple[float, ...]
+    jerk_limit_rad_s3: tuple[float, ...]
+    home_q: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if not self.control_period_s > 0:
+            raise ValueError(f"'control_period_s' must be > 0, got {self.control_period_s}")
+        for key in (
+            "effort_limit_nm",
+            "velocity_limit_rad_s",
+            "acceleration_limit_rad_s2",
+            "jerk_limit_rad_s3",
+            "home_q",
+        ):
+            value = np.asarray(getattr(self, key), dtype=float)
+            if value.shape != (6,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"'{key}' must be 6 finite numbers, got {list(value)}")
+            if key != "home_q" and not np.all(value > 0):
+                raise ValueError(f"'{key}' must be positive, got {list(value)}")
+
+
+@dataclass(frozen=True)
 class GripperSpec:
     """Datasheet geometry of the 4-cup gripper. Lengths in m, vacuum in kPa (gauge)."""
 
@@ -61,22 +93,13 @@ class GripperSpec:
     vacuum_kpa_gauge: float
     friction_mu: float
     mass_kg: float
-    name: str = "four_cup"
+    name: str
 
-    @classmethod
-    def from_config(cls, cfg: Any) -> GripperSpec:
-        values = {}
-        for key in cls.__dataclass_fields__:
-            if key not in cfg:
-                if key == "name":
-                    continue
-                raise ConfigError(f"config key 'gripper.{key}' is missing")
-            values[key] = cfg[key] if key == "name" else float(cfg[key])
-        spec = cls(**values)
-        for key, value in values.items():
+    def __post_init__(self) -> None:
+        for key in self.__dataclass_fields__:
+            value = getattr(self, key)
             if key != "name" and not value > 0:
-                raise ConfigError(f"config key 'gripper.{key}' must be > 0, got {value}")
-        return spec
+                raise ValueError(f"'{key}' must be > 0, got {value}")
 
     @property
     def tool_offset_m(self) -> float:
@@ -95,6 +118,29 @@ class GripperSpec:
         return np.array(
             [[half, half, 0.0], [-half, half, 0.0], [-half, -half, 0.0], [half, -half, 0.0]]
         )
+
+
+@dataclass(frozen=True)
+class ObjectSettings:
+    """The ``object`` config group: the steel blocks. ``footprint_m`` (x, y) of the grasped face
+    (m), ``density_kg_m3``; the masses (kg) trained on, tested (Table 1 rows), all of them, and
+    the default of a request that gives none."""
+
+    density_kg_m3: float
+    footprint_m: tuple[float, ...]
+    train_masses_kg: tuple[float, ...]
+    test_masses_kg: tuple[float, ...]
+    all_masses_kg: tuple[float, ...]
+    default_mass_kg: float
+
+    def __post_init__(self) -> None:
+        if len(self.footprint_m) != 2 or min(self.footprint_m) <= 0:
+            raise ValueError(f"'footprint_m' must be 2 positive numbers, got {self.footprint_m}")
+        if not self.density_kg_m3 > 0:
+            raise ValueError(f"'density_kg_m3' must be > 0, got {self.density_kg_m3}")
+        masses = (*self.train_masses_kg, *self.test_masses_kg, *self.all_masses_kg)
+        if not all(m > 0 for m in (*masses, self.default_mass_kg)):
+            raise ValueError("every mass must be > 0 kg")
 
 
 @dataclass(frozen=True)
@@ -172,40 +218,29 @@ class RobotModel:
         return bool(np.all(q >= self.q_min - tol) and np.all(q <= self.q_max + tol))
 
 
-def _vector6(cfg: Any, key: str) -> np.ndarray:
-    if key not in cfg:
-        raise ConfigError(f"config key 'robot.{key}' is missing")
-    value = np.asarray(list(cfg[key]), dtype=float)
-    if value.shape != (6,) or not np.all(np.isfinite(value)):
-        raise ConfigError(f"config key 'robot.{key}' must be 6 finite numbers, got {value}")
-    return value
-
-
-def load_robot(robot_cfg: Any, gripper_cfg: Any) -> RobotModel:
-    """Build the UR5 + gripper model from the ``robot`` and ``gripper`` config groups."""
+def load_robot(robot_cfg: RobotSettings, gripper: GripperSpec) -> RobotModel:
+    """Build the UR5 + gripper model (see :func:`load_robot_from_params` for the config)."""
     share = example_robot_data_dir()
     urdf = share / URDF_RELATIVE
     model = pin.buildModelFromUrdf(str(urdf))
     names = tuple(model.names[1:])
     if names != JOINT_NAMES:
         raise RuntimeError(f"{urdf}: unexpected joints {names}")
-    gripper = GripperSpec.from_config(gripper_cfg)
-    flange_name = str(robot_cfg.get("flange_frame", "tool0"))
-    tool_name = str(robot_cfg.get("tool_frame", "suction_tool"))
+    flange_name = robot_cfg.flange_frame
+    tool_name = robot_cfg.tool_frame
     flange_id = model.getFrameId(flange_name)
     flange = model.frames[flange_id]
     placement = flange.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, gripper.tool_offset_m]))
     tool_frame = pin.Frame(tool_name, flange.parentJoint, flange_id, placement, pin.OP_FRAME)
     tool_id = model.addFrame(tool_frame)
 
-    qd_max = np.minimum(model.velocityLimit.copy(), _vector6(robot_cfg, "velocity_limit_rad_s"))
-    effort = np.minimum(model.effortLimit.copy(), _vector6(robot_cfg, "effort_limit_nm"))
-    qdd_max = _vector6(robot_cfg, "acceleration_limit_rad_s2")
-    qddd_max = _vector6(robot_cfg, "jerk_limit_rad_s3")
-    for key, arr in (("acceleration_limit_rad_s2", qdd_max), ("jerk_limit_rad_s3", qddd_max)):
-        if not np.all(arr > 0):
-            raise ConfigError(f"config key 'robot.{key}' must be positive, got {arr}")
-    home = _vector6(robot_cfg, "home_q")
+    qd_max = np.minimum(
+        model.velocityLimit.copy(), np.array(robot_cfg.velocity_limit_rad_s, dtype=float)
+    )
+    effort = np.minimum(model.effortLimit.copy(), np.array(robot_cfg.effort_limit_nm, dtype=float))
+    qdd_max = np.array(robot_cfg.acceleration_limit_rad_s2, dtype=float)
+    qddd_max = np.array(robot_cfg.jerk_limit_rad_s3, dtype=float)
+    home = np.array(robot_cfg.home_q, dtype=float)
     return RobotModel(
         model=model,
         tool_frame_id=tool_id,
@@ -218,12 +253,15 @@ def load_robot(robot_cfg: Any, gripper_cfg: Any) -> RobotModel:
         qddd_max=qddd_max,
         effort_max=effort,
         home_q=home,
-        control_period_s=float(robot_cfg.get("control_period_s", 0.008)),
+        control_period_s=float(robot_cfg.control_period_s),
         urdf_path=urdf,
         package_dir=share / "robots",
     )
 
 
 def load_robot_from_params(params: Any) -> RobotModel:
-    """Convenience: :func:`load_robot` from a whole composed params object."""
-    return load_robot(params.robot, params.gripper)
+    """:func:`load_robot` from a composed params object (its ``robot`` and ``gripper`` groups);
+    raises :class:`gompst.config.ConfigError` naming a bad key."""
+    return load_robot(
+        settings(params, "robot", RobotSettings), settings(params, "gripper", GripperSpec)
+    )

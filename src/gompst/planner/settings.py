@@ -1,0 +1,68 @@
+"""The planner's settings: the ``planner`` config group as a typed object.
+
+Built by ``gompst.config.settings(params, "planner", PlannerSettings)``; every value and the
+reason for it lives in ``conf/planner/default.yaml`` (the dataclasses carry no defaults).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gompst.planner.sqp import SQPSettings
+
+__all__ = ["PlannerSettings", "SQPSettings"]
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Planner knobs (``planner.*``).
+
+    ``t_step_s``: waypoint spacing (s) of a request that gives none. ``d_safe`` / ``h``: the
+    headline GOMP-ST threshold and model history length — the default ``d_safe`` of a
+    ``gompst plan`` request, and the headline column of the experiment (the planner itself takes
+    the model file and reads ``h`` from its card). ``collision_margin_m`` (m) and
+    ``pairs_per_waypoint``: the collision rows. ``max_motion_time_s`` (s) caps the horizon search;
+    ``horizon_growth`` (> 1), ``horizon_gallop``, ``cold_retries`` and ``warm_from_failures``
+    steer it (:func:`gompst.planner.horizon.search_horizon`); ``reference_start``,
+    ``scaled_estimate`` and ``min_acceleration_estimate`` choose its start
+    (:mod:`gompst.planner.horizon`). ``capacity_block``: waypoints of a compiled QP come in
+    multiples of it. ``solver`` must be ``CLARABEL``; ``solver_options`` go to every QP solve.
+    ``sqp``: :class:`~gompst.planner.sqp.SQPSettings`. Raises ``ValueError`` for a value out of
+    range.
+    """
+
+    t_step_s: float
+    d_safe: float
+    h: int
+    collision_margin_m: float
+    pairs_per_waypoint: int
+    max_motion_time_s: float
+    horizon_growth: float
+    capacity_block: int
+    reference_start: bool
+    warm_from_failures: bool
+    horizon_gallop: bool
+    scaled_estimate: bool
+    min_acceleration_estimate: bool
+    cold_retries: int
+    solver: str
+    solver_options: dict
+    sqp: SQPSettings
+
+    def __post_init__(self) -> None:
+        if self.solver != "CLARABEL":
+            raise ValueError(
+                f"'solver' must be CLARABEL, got {self.solver!r} (OSQP was measured unreliable on "
+                "these QPs: docs/planner.md)"
+            )
+        if not self.horizon_growth > 1.0:
+            raise ValueError(f"'horizon_growth' must be > 1, got {self.horizon_growth}")
+        if not self.t_step_s > 0.0:
+            raise ValueError(f"'t_step_s' must be > 0, got {self.t_step_s}")
+        if not 0.0 <= self.d_safe < 1.0:
+            raise ValueError(f"'d_safe' must be in [0, 1), got {self.d_safe}")
+        for name in ("h", "pairs_per_waypoint", "capacity_block"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"'{name}' must be >= 1, got {getattr(self, name)}")
+        if self.cold_retries < 0:
+            raise ValueError(f"'cold_retries' must be >= 0, got {self.cold_retries}")
