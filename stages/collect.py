@@ -15,6 +15,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from gompst.cell.collection import CellLift
 from gompst.config import HEADLINE, get, load_params
 from gompst.data.collect import CollectConfig, collect_and_record, plot_grid
 from gompst.io import atomic_directory, atomic_path, atomic_write_json
@@ -39,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     raw_root = Path(get(params, "paths.raw", str))
     results = Path(get(params, "paths.results", str)) / "data"
     with atomic_directory(raw_root) as tmp:
-        lifts, grid, summary = collect_and_record(cfg, tmp, plain)  # type: ignore[arg-type]
+        lifts, grid, summary = collect_and_record(cfg, tmp, CellLift(plain))  # type: ignore[arg-type]
     with atomic_path(get(params, "paths.collect_table", str)) as tmp_csv:
         lifts.to_csv(tmp_csv, index=False)
     with atomic_path(results / "collect_grid.csv") as tmp_csv:

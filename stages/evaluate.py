@@ -18,8 +18,9 @@ from pathlib import Path
 import pandas as pd
 
 from gompst.config import HEADLINE, get, get_int, load_params
+from gompst.experiments.batch import write_table
 from gompst.experiments.cases import build_cases
-from gompst.experiments.evaluate import evaluate_all, evaluation_tasks, write_table
+from gompst.experiments.evaluate import evaluate_all, evaluation_tasks
 from gompst.io import atomic_write_json
 
 logger = logging.getLogger("stages.evaluate")

@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 
 from gompst.config import HEADLINE, get, get_int, load_params
+from gompst.experiments.batch import write_table
 from gompst.experiments.cases import build_cases
-from gompst.experiments.evaluate import write_table
 from gompst.experiments.planning import plan_all
 from gompst.io import atomic_directory, atomic_write_json
 

@@ -109,7 +109,7 @@ def _cfg(workers=1, passes=2):
 
 def test_collect_with_oracle_cell(tmp_path: Path):
     cfg = _cfg()
-    lifts, grid, summary = collect_and_record(cfg, tmp_path / "raw", {}, oracle_lift, False)
+    lifts, grid, summary = collect_and_record(cfg, tmp_path / "raw", oracle_lift, False)
     assert summary["walks"] == 2 * 2 * 2
     assert summary["lifts"] == len(lifts)
     assert summary["pressure_vs_truth_agreement"] == 1.0
@@ -141,8 +141,8 @@ def test_collect_with_oracle_cell(tmp_path: Path):
 
 
 def test_collect_is_independent_of_workers(tmp_path: Path):
-    one, _, _ = collect_and_record(_cfg(1, 1), tmp_path / "a", {}, oracle_lift, False)
-    two, _, _ = collect_and_record(_cfg(2, 1), tmp_path / "b", {}, oracle_lift, False)
+    one, _, _ = collect_and_record(_cfg(1, 1), tmp_path / "a", oracle_lift, False)
+    two, _, _ = collect_and_record(_cfg(2, 1), tmp_path / "b", oracle_lift, False)
     cols = [c for c in one.columns if c != "wall_s"]
     pd.testing.assert_frame_equal(one[cols], two[cols])
     name = one["lift_id"].iloc[0]

@@ -17,8 +17,10 @@ search with fresh per-lift randomisation; pass ``p`` of ``P`` shifts every level
 grid step (geometrically), so the passes fill the space between grid lines near the boundary.
 
 The search decides failure **from the logged pressure** (the :class:`~gompst.data.label
-.LossDetector` applied to the raw log, as on hardware), never from the cell's truth; the truth is
-recorded next to it for diagnostics. Every lift writes one raw-log folder. Walks are independent
+.LossDetector` applied to the raw log by :func:`judge_log`, as on hardware), never from the
+cell's truth; the truth is recorded next to it for diagnostics. The lift itself is an argument
+(:data:`LiftFunction`): the virtual cell's is :class:`gompst.cell.collection.CellLift`, a
+hardware cell would pass its own. Every lift writes one raw-log folder. Walks are independent
 and fan out over ``workers`` processes (spawn context); each lift's seed derives from the config
 seed and the lift's (mass, angle, pass, step) indices through ``numpy.random.SeedSequence``, so
 the results do not depend on the number of workers or their scheduling. Lift folders are named
@@ -206,7 +208,6 @@ class WalkTask:
     pass_index: int
     config: CollectConfig
     raw_root: str
-    params: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -229,17 +230,15 @@ class LiftOutcome:
 LiftFunction = Callable[[float, float, float, float, int, Path], LiftOutcome]
 
 
-def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[str, Any]]:
+def run_walk(task: WalkTask, lift_fn: LiftFunction) -> list[dict[str, Any]]:
     """Run one walk; ``lift_fn(mass, angle, a_max, j_max, seed, raw_root)`` runs one lift, writes
-    its raw-log folder under ``raw_root`` and judges it; it defaults to the virtual cell
-    (:func:`cell_lift_function`). Returns one row per lift (``LIFT_TABLE_COLUMNS``)."""
+    its raw-log folder under ``raw_root`` and judges it (the virtual cell's is
+    :class:`gompst.cell.collection.CellLift`). Returns one row per lift (``LIFT_TABLE_COLUMNS``)."""
     cfg = task.config
     mass = cfg.masses_kg[task.mass_idx]
     angle = cfg.grasp_angles_deg[task.angle_idx]
     a_lv = cfg.a_levels(task.pass_index)
     j_lv = cfg.j_levels(task.pass_index)
-    if lift_fn is None:
-        lift_fn = cell_lift_function(task.params)
     rows: list[dict[str, Any]] = []
 
     def outcome(i: int, k: int, step: int) -> bool | None:
@@ -279,32 +278,6 @@ def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[s
     return rows
 
 
-def cell_lift_function(params: dict[str, Any]) -> LiftFunction:
-    """A :data:`LiftFunction` running lifts in the virtual cell (one
-    :class:`gompst.cell.lift.LiftRunner`, which caches the scene and IK path of a walk's mass and
-    angle) and judging them from the logged pressure with the ``label.detector`` rule."""
-    from omegaconf import OmegaConf
-
-    from gompst.cell.lift import LiftRequest, LiftRunner
-    from gompst.data.label import LossDetector
-    from gompst.data.rawlog import LogFormatError, read_raw_log
-    from gompst.robot.model import load_robot_from_params
-
-    cfg = OmegaConf.create(params)
-    robot = load_robot_from_params(cfg)
-    runner = LiftRunner.from_params(robot, cfg)
-    detector = LossDetector.from_config(cfg.label.detector)
-
-    def lift(mass, angle, a_max, j_max, seed, raw_root: Path) -> LiftOutcome:
-        request = LiftRequest(
-            mass_kg=mass, grasp_angle_deg=angle, a_max=a_max, j_max=j_max, seed=seed
-        )
-        result = runner.run(request, log_dir=raw_root)
-        return judge_log(Path(result.log_dir), detector, result, read_raw_log, LogFormatError)
-
-    return lift
-
-
 def judge_log(log_dir: Path, detector: Any, result: Any, reader: Any, error: type) -> LiftOutcome:
     """Decide a lift from its raw log's pressure (as on hardware); attach the cell's truth
     (``result.failed``, ``result.t_fail_s`` on the log clock, ``result.peak_specific_force``)."""
@@ -330,10 +303,10 @@ def judge_log(log_dir: Path, detector: Any, result: Any, reader: Any, error: typ
     )
 
 
-def walk_tasks(cfg: CollectConfig, raw_root: Path | str, params: dict[str, Any]) -> list[WalkTask]:
+def walk_tasks(cfg: CollectConfig, raw_root: Path | str) -> list[WalkTask]:
     """Every (mass, angle, pass) walk, in a fixed order."""
     return [
-        WalkTask(m, a, p, cfg, str(raw_root), params)
+        WalkTask(m, a, p, cfg, str(raw_root))
         for m in range(len(cfg.masses_kg))
         for a in range(len(cfg.grasp_angles_deg))
         for p in range(cfg.passes)
@@ -343,16 +316,16 @@ def walk_tasks(cfg: CollectConfig, raw_root: Path | str, params: dict[str, Any])
 def collect(
     cfg: CollectConfig,
     raw_root: Path | str,
-    params: dict[str, Any],
-    lift_fn: LiftFunction | None = None,
+    lift_fn: LiftFunction,
     progress: bool = True,
 ) -> pd.DataFrame:
-    """Run every walk (in ``cfg.workers`` spawned processes when > 1; a custom ``lift_fn`` must
-    then be picklable, i.e. a module-level function) and return the lift table, sorted by
-    (mass, angle, pass, step)."""
+    """Run every walk (in ``cfg.workers`` spawned processes when > 1; ``lift_fn`` must then be
+    picklable: a module-level function or an object such as
+    :class:`gompst.cell.collection.CellLift`) and return the lift table, sorted by (mass,
+    angle, pass, step)."""
     from tqdm import tqdm
 
-    tasks = walk_tasks(cfg, raw_root, params)
+    tasks = walk_tasks(cfg, raw_root)
     Path(raw_root).mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     bar = tqdm(total=len(tasks), desc="collect", unit="walk", disable=not progress)
@@ -491,13 +464,12 @@ def plot_grid(lifts: pd.DataFrame, cfg: CollectConfig, path: Path | str, dpi: in
 def collect_and_record(
     cfg: CollectConfig,
     raw_root: Path | str,
-    params: dict[str, Any],
-    lift_fn: LiftFunction | None = None,
+    lift_fn: LiftFunction,
     progress: bool = True,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     """:func:`collect` timed, plus the grid table and the summary."""
     started = time.perf_counter()
-    lifts = collect(cfg, raw_root, params, lift_fn, progress)
+    lifts = collect(cfg, raw_root, lift_fn, progress)
     wall = time.perf_counter() - started
     return lifts, grid_table(lifts), summarise(lifts, wall, cfg.workers)
 
@@ -510,6 +482,7 @@ __all__: Sequence[str] = (
     "collect",
     "collect_and_record",
     "grid_table",
+    "judge_log",
     "lift_seed",
     "plot_grid",
     "run_walk",

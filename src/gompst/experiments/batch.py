@@ -12,9 +12,13 @@ import logging
 import multiprocessing
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
 from typing import Any, TypeVar
 
+import pandas as pd
 from tqdm import tqdm
+
+from gompst.io import atomic_write_text
 
 logger = logging.getLogger(__name__)
 
@@ -99,3 +103,8 @@ def _in_worker(
 ) -> list[Row]:
     limit_threads(1)
     return worker(context, chunk)
+
+
+def write_table(df: pd.DataFrame, path: Path | str) -> None:
+    """Write a batch's table (plans, trials) atomically as CSV."""
+    atomic_write_text(path, df.to_csv(index=False))

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -193,10 +192,3 @@ def trials_table(rows: list[Row]) -> pd.DataFrame:
     df["h"] = df["h"].astype("Int64")
     df["reason"] = df["reason"].astype(object).fillna("")
     return df
-
-
-def write_table(df: pd.DataFrame, path: Path | str) -> None:
-    """Write a table atomically as CSV."""
-    from gompst.io import atomic_write_text
-
-    atomic_write_text(path, df.to_csv(index=False))
