@@ -1,4 +1,4 @@
-# Labeling and augmentation (src/gompst/data/label.py, augment.py; paper §4.3, DESIGN §4).
+# Labeling and augmentation (src/gompst/data/label.py, augment.py; paper §4.3).
 t_step_s: 0.024                # window sample spacing = the planner's step (3 x 8 ms)
 h_values: [1, 6]               # one processed data set per history length h
 train_fraction: 0.8            # 80/20 split by trajectory (lift), stratified by mass and outcome

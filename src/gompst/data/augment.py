@@ -1,4 +1,4 @@
-"""Augmentation of the training windows (paper §4.3, DESIGN §4).
+"""Augmentation of the training windows (paper §4.3).
 
 Every training window is kept and joined by scaled copies so that it appears ``k`` times in
 total: a failure window (label 1) ``augment_failure`` times with its specific force scaled by

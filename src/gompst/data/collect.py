@@ -1,4 +1,4 @@
-"""Self-supervised data collection: the paper's boundary search (§4.3, DESIGN §6).
+"""Self-supervised data collection: the paper's boundary search (§4.3).
 
 For every (mass, grasp angle) the search walks a grid of Ruckig limits — ``a_max`` levels
 (m/s², increasing) × ``j_max`` levels (m/s³, increasing) — one lift at a time:

@@ -5,10 +5,9 @@ Search strategy (counted in QP solves, reported by the planner):
 1. **Ruckig estimate.** ``T_r`` = duration of Ruckig's time-optimal, time-synchronised joint motion
    from start to goal at rest under the same velocity / acceleration / jerk limits (a few µs).
    The discrete J-GOMP problem (piecewise-constant acceleration, jerk bounded between steps) has
-   its optimum within about one step of ``T_r`` (measured: ``0 ≤ H·t_step − T_r < t_step``):
-   ``H_0 = ⌈T_r / t_step⌉``.
-2. **Bracket.** Solve the SQP at the start horizon (``H_0``, or the planner's reference start
-   above it with a suction constraint, see ``plan``). If feasible, gallop *down* by 1, 2, 4, …
+   its optimum within about one step of ``T_r`` (``docs/planner.md``): ``H_0 = ⌈T_r / t_step⌉``.
+2. **Bracket.** Solve the SQP at the start horizon (``H_0``, or with a suction constraint the
+   reference start, :func:`reference_start`, or the scaled estimate, :func:`scaled_estimate_start`). If feasible, gallop *down* by 1, 2, 4, …
    steps until a horizon fails (for J-GOMP this takes one or two tries, and a too-short horizon
    is rejected by the first QP, see ``sqp``). If infeasible, grow until feasible: by one step
    while the first (projection) QP proves the linear constraints alone infeasible (one QP solve
@@ -118,9 +117,7 @@ def failure_start(results: dict, below: list[int]) -> int:
 
     Slowing a failed path down normally brings it closer to feasibility from horizon to horizon;
     when it does not, that path is a local minimum carried along, and more time does not repair
-    it (measured: in the suction grid's 2.1 kg / d_safe 0.05 case the chain from H = 64 on kept
-    a violation of ~0.1 up to H = 117 and the plan ended at 2.95 s; restarting from the closest
-    failure found 1.78-1.80 s)."""
+    it (the case that showed it: ``docs/planner.md``, horizon search)."""
     last = below[-1]
     if len(below) < 2:
         return last
@@ -241,7 +238,7 @@ def search_horizon(
     ``h_initial ≥ 1``; horizons above ``h_max`` or at most ``h_floor`` (known infeasible, e.g.
     shorter than a proven lower bound) are never tried. ``gallop=False`` steps down by one
     from a feasible ``h_initial`` instead of 1, 2, 4, …. ``cold_retries``: how many warm
-    failures just below the answer are retried from a cold start (step 5 of the module doc).
+    failures just below the answer are retried from a cold start (step 4 of the module doc).
     """
     tried: dict[int, str] = {}
     results: dict[int, object] = {}
@@ -307,8 +304,8 @@ def search_horizon(
             lo_bad = h
     while True:
         while hi_good - lo_bad > 1:
-            # the upper middle when the bracket is even: a failed SQP costs 2-3 times a
-            # successful warm one (measured: 13.6 against 2.7 QPs on the suction grid)
+            # the upper middle when the bracket is even: a failed SQP costs a few times a
+            # successful warm one (docs/planner.md)
             mid = (hi_good + lo_bad + 1) // 2
             if attempt(mid):
                 hi_good = mid

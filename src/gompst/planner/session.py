@@ -409,7 +409,7 @@ class PlanSession:
         if id(qp) not in self._used_qps:
             # A solver updated in place keeps the scaling of the first QP it saw, possibly one of
             # another problem: start this plan's first solve fresh, so that the answer depends on
-            # the request alone, not on what the cache served before (~1.4 ms per structure).
+            # the request alone, not on what the cache served before (cost: docs/planner.md).
             self._used_qps[id(qp)] = qp
             qp.reset_solver()
         return qp

@@ -7,50 +7,36 @@ the QP of :mod:`gompst.planner.qp` inside the trust box ``|X − X̄| ≤ Δ · 
 violations):
 
 - ratio ≥ ``accept_ratio`` → accept; ratio ≥ ``grow_ratio`` → Δ ← min(Δ·grow, Δ_max);
-- otherwise backtrack along the step (``backtrack_steps``, α = ½, ¼): the first point
+- otherwise backtrack along the step (``backtrack_steps``, e.g. α = ½, ¼): the first point
   ``X̄ + α (X − X̄)`` whose actual decrease is ≥ ``accept_ratio`` × α × predicted (the model
   merit is convex along the step, so α × predicted bounds its decrease there from below) is
-  accepted and Δ ← α·Δ — the QP step costs far more than the one or two constraint evaluations
-  this takes, and the network's linearisation through the specific force is often good only for
-  part of a step (on the binding benchmark this removed a quarter of the QP solves, same motion
-  times); if no fraction passes, reject and Δ ← Δ·shrink;
+  accepted and Δ ← α·Δ; if no fraction passes, reject and Δ ← Δ·shrink;
 - when the predicted decrease is negligible, Δ < Δ_min, or the worst violation is *crawling*
-  (not below ``stall_ratio`` × its value ``stall_window`` iterations ago; the non-smooth
-  collision distances make a collapsed trust region creep for many iterations): if the
-  constraints hold we are done,
-  else μ ← μ·``penalty_growth`` — unless ``penalty_max`` is reached or the worst violation did not
-  drop below ``stall_ratio`` × its value at the start of this penalty level (a local minimum of
-  the violation, e.g. an arm threaded through a box): then the horizon is declared infeasible.
+  (not below ``stall_ratio`` × its value ``stall_window`` accepted steps ago): if the
+  constraints hold we are done, else μ ← μ·``penalty_growth`` — unless ``penalty_max`` is
+  reached or the worst violation did not drop below ``stall_ratio`` × its value at the start of
+  this penalty level (a local minimum of the violation): then the horizon is infeasible.
 
-Trial points (the QP's step and the backtracking fractions) are evaluated lazily
-(``lazy_trials``): group by group, cheapest first, stopping as soon as the merit of the groups
-evaluated so far (a lower bound of the full merit, since violations are ≥ 0) already fails the
-test. The decisions are exactly those of the full merit. On the six binding plans (d_safe 0.05)
-108 of the 346 evaluations of both groups are trial points rejected on the network's rows
-alone, whose collision query (≈ 2.6 ms, twice the network's) is then skipped.
+Trial points are evaluated lazily (``lazy_trials``): group by group, cheapest first, stopping as
+soon as the merit of the groups evaluated so far (a lower bound of the full merit, violations
+being ≥ 0) fails the test — the decisions of the full merit, with fewer evaluations.
 
-The QP aims at ``upper − margin`` (the bound tightened by a small margin in the row's units:
-``linearisation_margin`` = 1e-3, i.e. 1 mm or 1e-3 m/s², unless ``group_margins`` names the
-group: the learned rows are logits and use 0.03, odds × 0.97), so a step lands inside the true
-bound instead of creeping towards it over many iterations; the model merit counts only the slack
-beyond that margin. Larger learned margins (0.1) saved more QPs on the paper problems but made
-6 of the 44 suction-grid answers 1–8 steps longer: aiming far inside a thin feasible set
-misleads the steps (docs/planner.md).
+The QP aims at ``upper − margin`` (``linearisation_margin`` in the row's units, or the group's
+entry of ``group_margins``), so that a step lands inside the true bound instead of creeping up to
+it; the model merit counts only the slack beyond that margin.
 
-Iteration 0 is a projection: a QP with an (effectively) unbounded trust box from the warm start,
-which need not satisfy the dynamics (retried with a smaller box, ``projection_trust_retry``, if
-the solver fails numerically). If that QP is infeasible, the *linear* constraints (limits,
-jerk, dynamics, start/goal at rest in ``H`` steps) cannot be met, whatever the non-linear ones:
-the horizon is too short — detected in one QP solve.
+Iteration 0 is a projection: a QP with an (effectively) unbounded trust box
+(``projection_trust``; ``projection_trust_retry`` after a numerical failure) from the warm start,
+which need not satisfy the dynamics. If that QP is infeasible, the *linear* constraints (limits,
+jerk, dynamics, start/goal at rest in ``H`` steps) cannot be met: the horizon is too short —
+detected in one QP solve.
 
-With ``stop_when_feasible`` (used by the horizon search, which only needs to know whether ``H``
-works) the SQP returns as soon as an accepted iterate satisfies every non-linear constraint —
-and without any QP when the warm start already satisfies every constraint, linear ones included.
-
-With ``extrapolate_limit`` a violation that falls too slowly to reach the tolerance within the
-iteration limit (:func:`hopeless_rate`, over the last ``extrapolate_window`` accepted steps) ends
-the horizon as infeasible at once: the verdict the limit would give, without the remaining QP
-solves.
+With ``stop_when_feasible`` (the horizon search only needs to know whether ``H`` works) the SQP
+returns as soon as an accepted iterate satisfies every non-linear constraint, and without any QP
+when the warm start already satisfies every constraint, linear ones included. With
+``extrapolate_limit`` a violation that falls too slowly to reach the tolerance within the
+iteration limit (:func:`hopeless_rate`) ends the horizon as infeasible at once: the verdict the
+limit would give. What each rule bought, measured, is in ``docs/planner.md``.
 """
 
 from __future__ import annotations

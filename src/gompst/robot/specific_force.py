@@ -14,8 +14,9 @@ linear part of the LOCAL *spatial* acceleration (pinocchio's convention):
 
     s = a + ω × v − Rᵀ g
 
-The Jacobian uses pinocchio's analytic kinematics derivatives in LOCAL (see LIBRARY-NOTES: the
-LOCAL_WORLD_ALIGNED derivatives have had bugs) plus
+The Jacobian uses pinocchio's analytic kinematics derivatives in LOCAL (its LOCAL_WORLD_ALIGNED
+derivatives have had bugs, pinocchio issue 2702; the ω × v terms as in crocoddyl's 3-D contact
+model) plus
 
     d(ω × v) = −[v]× dω + [ω]× dv,        d(−Rᵀ g)/dq = −[Rᵀ g]× J_ω
 
