@@ -7,13 +7,14 @@ Search strategy (counted in QP solves, reported by the planner):
    The discrete J-GOMP problem (piecewise-constant acceleration, jerk bounded between steps) has
    its optimum within about one step of ``T_r`` (``docs/planner.md``): ``H_0 = ⌈T_r / t_step⌉``.
 2. **Bracket.** Solve the SQP at the start horizon (``H_0``, or with a suction constraint the
-   reference start, :func:`reference_start`, or the scaled estimate, :func:`scaled_estimate_start`). If feasible, gallop *down* by 1, 2, 4, …
-   steps until a horizon fails (for J-GOMP this takes one or two tries, and a too-short horizon
-   is rejected by the first QP, see ``sqp``). If infeasible, grow until feasible: by one step
-   while the first (projection) QP proves the linear constraints alone infeasible (one QP solve
-   each), else geometrically (``H ← ⌈H · growth⌉``); the last failure and the first success
-   bracket the answer. With ``warm_from_failures`` each longer horizon starts from the last
-   failed iterate of a shorter one, slowed down (lower accelerations: usually near-feasible).
+   reference start, :func:`reference_start`, or the scaled estimate,
+   :func:`scaled_estimate_start`). If feasible, gallop *down* by 1, 2, 4, … steps until a horizon
+   fails (for J-GOMP this takes one or two tries, and a too-short horizon is rejected by the
+   first QP, see ``sqp``). If infeasible, grow until feasible: by one step while the first
+   (projection) QP proves the linear constraints alone infeasible (one QP solve each), else
+   geometrically (``H ← ⌈H · growth⌉``); the last failure and the first success bracket the
+   answer. With ``warm_from_failures`` each longer horizon starts from the last failed iterate of
+   a shorter one, slowed down (lower accelerations: usually near-feasible).
 3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
    trajectory of the smallest feasible horizon found so far (before the first success: cold,
    or from a failure as above).
