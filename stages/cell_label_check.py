@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from gompst.cell.lift import LiftRequest, LiftRunner
-from gompst.config import HEADLINE, load_params
+from gompst.config import HEADLINE, load_params, settings
 from gompst.data.ingest import IngestConfig, ingest_directories
 from gompst.data.label import LossDetector, detect_all, detection_accuracy
 from gompst.io import atomic_write_json
@@ -79,10 +79,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for req in reqs:
             runner.run(req, log_dir=tmp)
-        ingested = ingest_directories([Path(tmp)], robot, IngestConfig())
+        ingest_cfg = settings(params, "ingest", IngestConfig, robot_name=str(params.robot.name))
+        ingested = ingest_directories([Path(tmp)], robot, ingest_cfg)
     if ingested.n_rejected:
         raise RuntimeError(f"ingest rejected cell logs: {ingested.rejected['reason'].tolist()}")
-    detector = LossDetector.from_config(params.label.detector)
+    detector = settings(params, "label.detector", LossDetector)
     det = detect_all(ingested.pressure, ingested.lifts, detector)
     period = 1.0 / float(params.cell.sensor.rate_hz)
     acc = detection_accuracy(det, period, float(params.label.t_step_s))

@@ -9,6 +9,7 @@ folder is replaced as a whole, atomically), the lift table ``<paths.collect_tabl
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 from pathlib import Path
@@ -16,7 +17,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from gompst.cell.collection import CellLift
-from gompst.config import HEADLINE, get, load_params
+from gompst.config import HEADLINE, get, load_params, settings
 from gompst.data.collect import CollectConfig, collect_and_record, plot_grid
 from gompst.io import atomic_directory, atomic_path, atomic_write_json
 
@@ -33,9 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params, regime=args.regime)
-    cfg = CollectConfig.from_config(params.collect, seed=get(params, "collect.seed", int))
+    cfg = settings(params, "collect", CollectConfig)
     if args.workers is not None:
-        cfg = CollectConfig(**{**cfg.__dict__, "workers": args.workers})
+        cfg = dataclasses.replace(cfg, workers=args.workers)
     plain = OmegaConf.to_container(params, resolve=True)
     raw_root = Path(get(params, "paths.raw", str))
     results = Path(get(params, "paths.results", str)) / "data"

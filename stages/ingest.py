@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-from gompst.config import HEADLINE, get, load_params
+from gompst.config import HEADLINE, get, load_params, settings
 from gompst.data.ingest import IngestConfig, filter_sweep, ingest_directories, write_interim
 from gompst.io import atomic_write_json
 from gompst.robot.model import load_robot_from_params
@@ -37,8 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params, regime=args.regime)
     robot = load_robot_from_params(params)
-    cfg = IngestConfig.from_config(params.ingest, robot_name=str(get(params, "robot.name", str)))
-    roots = [Path(r) for r in get(params, "ingest.raw_roots", list)]
+    cfg = settings(params, "ingest", IngestConfig, robot_name=get(params, "robot.name", str))
+    roots = [Path(r) for r in cfg.raw_roots]
     if args.filter_sweep:
         print(json.dumps(filter_sweep(roots, robot, cfg), indent=1))
         return 0

@@ -16,9 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gompst.config import HEADLINE, get, get_float, load_params
-from gompst.data.augment import AugmentConfig
-from gompst.data.label import LossDetector, detection_accuracy, label_dataset, summary_counts
+from gompst.config import HEADLINE, get, get_float, load_params, settings
+from gompst.data.label import LabelSettings, detection_accuracy, label_dataset, summary_counts
 from gompst.io import atomic_path, atomic_write_json
 
 log = logging.getLogger("stages.label")
@@ -36,11 +35,12 @@ def main(argv: list[str] | None = None) -> int:
     interim = Path(get(params, "paths.interim", str))
     processed = Path(get(params, "paths.processed", str))
     results = Path(get(params, "paths.results", str)) / "data"
-    t_step = get_float(params, "label.t_step_s")
-    h_values = [int(h) for h in get(params, "label.h_values", list)]
-    detector = LossDetector.from_config(get(params, "label.detector", dict))
-    augment_cfg = AugmentConfig.from_config(params.label)
-    rng = np.random.default_rng(int(get(params, "label.seed", int)))
+    label = settings(params, "label", LabelSettings)
+    t_step = label.t_step_s
+    h_values = list(label.h_values)
+    detector = label.detector
+    augment_cfg = label.augment
+    rng = np.random.default_rng(label.seed)
 
     samples = pd.read_parquet(interim / "samples.parquet")
     pressure = pd.read_parquet(interim / "pressure.parquet")
@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         h_values,
         t_step,
         detector,
-        get_float(params, "label.train_fraction"),
+        label.train_fraction,
         augment_cfg,
         rng,
     )

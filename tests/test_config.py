@@ -47,3 +47,39 @@ def test_typed_getters_name_the_key(tmp_path: Path):
 def test_missing_params_file_is_a_clear_error(tmp_path: Path):
     with pytest.raises(ConfigError, match="not found"):
         load_params(tmp_path / "nope.yaml")
+
+
+TYPED_GROUPS = [
+    ("planner", "gompst.planner.settings", "PlannerSettings", ()),
+    ("planner.sqp", "gompst.planner.sqp", "SQPSettings", ()),
+    ("robot", "gompst.robot.model", "RobotSettings", ()),
+    ("gripper", "gompst.robot.model", "GripperSpec", ()),
+    ("object", "gompst.robot.model", "ObjectSettings", ()),
+    ("ingest", "gompst.data.ingest", "IngestConfig", ("robot_name",)),
+    ("label", "gompst.data.label", "LabelSettings", ()),
+    ("label.detector", "gompst.data.label", "LossDetector", ()),
+    ("collect", "gompst.data.collect", "CollectConfig", ()),
+]
+
+
+@pytest.mark.parametrize(("group", "module", "name", "from_caller"), TYPED_GROUPS)
+def test_typed_groups_have_their_values_only_in_conf(group, module, name, from_caller):
+    """Each settings dataclass has no defaults, and its fields are exactly the group's keys
+    (plus the few the caller supplies from another group), so every value lives in conf/ and
+    `config.settings` builds it for both experiments."""
+    import dataclasses
+    import importlib
+
+    from omegaconf import OmegaConf
+
+    from gompst.config import settings
+
+    cls = getattr(importlib.import_module(module), name)
+    fields = dataclasses.fields(cls)
+    assert all(f.default is dataclasses.MISSING for f in fields), name
+    assert all(f.default_factory is dataclasses.MISSING for f in fields), name
+    for experiment in ("paper", "tiny"):
+        cfg = OmegaConf.create(compose_params([f"experiment={experiment}"]))
+        node = OmegaConf.select(cfg, group)
+        assert {f.name for f in fields} == set(node) | set(from_caller), (group, experiment)
+        settings(cfg, group, cls, **{k: "ur5" for k in from_caller})

@@ -11,7 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
+from gompst.config import compose_params, settings
+from gompst.data.ingest import IngestConfig
+from gompst.data.label import LossDetector
 from gompst.data.rawlog import RawLogMeta, write_raw_log
+
+_COMMITTED = compose_params()
+#: the committed ``label.detector`` and ``ingest`` settings (conf/), as the stages build them
+DETECTOR = settings(_COMMITTED, "label.detector", LossDetector)
+INGEST = settings(_COMMITTED, "ingest", IngestConfig, robot_name="ur5")
 
 HOME_Q = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
 P_ATM_KPA = 101.325
@@ -103,7 +111,6 @@ def oracle_lift(mass, angle, a_max, j_max, seed, raw_root: Path):
     """A picklable stand-in for the cell's lift: writes a synthetic raw log whose pressure fails
     exactly when the oracle says so, then judges it from the logged pressure like collect does."""
     from gompst.data.collect import judge_log
-    from gompst.data.label import LossDetector
     from gompst.data.rawlog import LogFormatError, read_raw_log
 
     fails = a_max * np.sqrt(j_max) > oracle_threshold(mass, angle)
@@ -125,4 +132,4 @@ def oracle_lift(mass, angle, a_max, j_max, seed, raw_root: Path):
         t_fail_s = t_fail
         peak_specific_force = a_max
 
-    return judge_log(log_dir, LossDetector(), _Result(), read_raw_log, LogFormatError)
+    return judge_log(log_dir, DETECTOR, _Result(), read_raw_log, LogFormatError)

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from datasynth import DETECTOR, INGEST
+
 from gompst.config import load_params
 from gompst.data.ingest import IngestConfig, ingest_directories, summarise
 from gompst.data.label import LossDetector, detect_all, detection_accuracy
@@ -35,7 +37,7 @@ def cell_logs(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def ingested(cell_logs):
     robot = load_robot_from_params(load_params())
-    return ingest_directories([cell_logs], robot, IngestConfig())
+    return ingest_directories([cell_logs], robot, INGEST)
 
 
 def test_cell_logs_ingest_cleanly(ingested):
@@ -44,14 +46,14 @@ def test_cell_logs_ingest_cleanly(ingested):
 
 
 def test_filter_error_against_cell_truth(ingested):
-    fe = summarise(ingested, IngestConfig())["filter_error"]
+    fe = summarise(ingested, INGEST)["filter_error"]
     assert fe["n_lifts_with_truth"] == 20
     # RMS error of the estimated specific force: a few % of the motion's own RMS
     assert fe["s_rms_m_s2_median"] < 0.1 * fe["s_true_motion_rms_m_s2_median"]
 
 
 def test_pressure_rule_against_cell_truth(ingested):
-    det = detect_all(ingested.pressure, ingested.lifts, LossDetector())
+    det = detect_all(ingested.pressure, ingested.lifts, DETECTOR)
     acc = detection_accuracy(det, 1.0 / 166.667, 0.024)
     assert acc["n_true_failures"] >= 5
     assert acc["n_true_held"] >= 5

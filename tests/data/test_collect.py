@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from datasynth import make_log, oracle_lift, oracle_threshold
+from datasynth import DETECTOR, make_log, oracle_lift, oracle_threshold
 
 from gompst.data.collect import (
     CollectConfig,
@@ -101,7 +101,9 @@ def _cfg(workers=1, passes=2):
         j_max_range=(20.0, 2000.0),
         n_a=5,
         n_j=5,
+        spacing="log",
         passes=passes,
+        max_lifts_per_walk=None,
         workers=workers,
         seed=11,
     )
@@ -159,37 +161,36 @@ def test_failure_comes_from_pressure_not_truth(tmp_path: Path):
         t_fail_s = 0.5
         peak_specific_force = 12.0
 
-    out = judge_log(d, LossDetector(), Claim(), read_raw_log, LogFormatError)
+    out = judge_log(d, DETECTOR, Claim(), read_raw_log, LogFormatError)
     assert out.failed is False
     assert out.status == "held"
     assert out.truth_failed is True
     assert out.truth_t_fail_s == pytest.approx(0.5)
     (d / "pressure.csv").unlink()
-    bad = judge_log(d, LossDetector(), Claim(), read_raw_log, LogFormatError)
+    bad = judge_log(d, DETECTOR, Claim(), read_raw_log, LogFormatError)
     assert bad.status == "invalid_log"
     assert math.isnan(bad.t_loss_s)
 
 
 def test_config_validation():
     with pytest.raises(ValueError, match="grasp_angles_deg"):
-        CollectConfig((1.3,), (120.0,), (2.0, 40.0), (20.0, 2000.0), 5, 5)
+        CollectConfig((1.3,), (120.0,), (2.0, 40.0), (20.0, 2000.0), 5, 5, "log", 1, None, 1, 0)
     with pytest.raises(ValueError, match="lo < hi"):
-        CollectConfig((1.3,), (0.0,), (40.0, 2.0), (20.0, 2000.0), 5, 5)
+        CollectConfig((1.3,), (0.0,), (40.0, 2.0), (20.0, 2000.0), 5, 5, "log", 1, None, 1, 0)
 
 
 @pytest.mark.parametrize("experiment", ["paper", "tiny"])
 def test_configs_compose_into_valid_settings(experiment):
     from omegaconf import OmegaConf
 
-    from gompst.config import compose_params
-    from gompst.data.augment import AugmentConfig
+    from gompst.config import compose_params, settings
     from gompst.data.ingest import IngestConfig
+    from gompst.data.label import LabelSettings
 
     cfg = OmegaConf.create(compose_params([f"experiment={experiment}"]))
-    collect = CollectConfig.from_config(cfg.collect, seed=cfg.collect.seed)
-    IngestConfig.from_config(cfg.ingest, robot_name=cfg.robot.name)
-    LossDetector.from_config(cfg.label.detector)
-    AugmentConfig.from_config(cfg.label)
+    collect = settings(cfg, "collect", CollectConfig)
+    settings(cfg, "ingest", IngestConfig, robot_name=cfg.robot.name)
+    settings(cfg, "label", LabelSettings)
     assert set(collect.masses_kg) <= set(cfg.object.train_masses_kg)
     walks = len(collect.masses_kg) * len(collect.grasp_angles_deg) * collect.passes
     bound = walks * (collect.n_a + 2 * collect.n_j - 2)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import tempfile
@@ -10,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from datasynth import HOME_Q, joint_motion, make_log
+from datasynth import HOME_Q, INGEST, joint_motion, make_log
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -38,7 +39,7 @@ def template(tmp_path_factory) -> Path:
     return make_log(root, "lift_good", seed=11, t_fail=0.55)
 
 
-CFG = IngestConfig()
+CFG = INGEST
 
 
 def test_batch_with_bad_lifts_goes_on(tmp_path: Path, robot):
@@ -153,7 +154,7 @@ def test_savgol_error_on_smooth_motion(robot, source):
     q = HOME_Q + pos[:, None] * shape
     qd = vel[:, None] * shape
     qdd_true = acc[:, None] * shape
-    cfg = IngestConfig(savgol_window=9, savgol_polyorder=3, diff_source=source)
+    cfg = dataclasses.replace(INGEST, savgol_window=9, savgol_polyorder=3, diff_source=source)
     qd_est, qdd_est = estimate_derivatives(q, qd, 0.008, cfg)
     err = np.sqrt(np.mean((qdd_est - qdd_true) ** 2))
     assert err < 0.01 * np.sqrt(np.mean(qdd_true**2))

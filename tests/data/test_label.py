@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
-from datasynth import P_ATM_KPA, make_log
+from datasynth import DETECTOR, INGEST, P_ATM_KPA, make_log
 
 from gompst.config import load_params
 from gompst.data import augment as augment_module
@@ -22,7 +24,7 @@ from gompst.data.label import (
 from gompst.robot.model import load_robot_from_params
 
 PERIOD = 0.006
-DET = LossDetector()
+DET = DETECTOR
 
 
 def _trace(rng, t_fail, leak=None):
@@ -82,7 +84,7 @@ def test_no_grasp_and_validation():
     t = np.arange(-0.2, 1.0, PERIOD)
     assert DET.detect(t, np.full_like(t, 99.0)).status == "no_grasp"
     with pytest.raises(ValueError, match="onset_fraction"):
-        LossDetector(onset_fraction=1.2)
+        dataclasses.replace(DET, onset_fraction=1.2)
     with pytest.raises(ValueError, match="1-D"):
         DET.detect(t[:2], np.ones(2))
 
@@ -140,7 +142,7 @@ def test_augmentation_counts_and_scales():
     df = pd.DataFrame(rng.normal(size=(50, 3 * h)), columns=cols)
     df["label"] = (np.arange(50) % 10 == 0).astype(np.int8)
     df["lift_id"] = [f"l{i // 10}" for i in range(50)]
-    cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4)
+    cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4, symmetry="none")
     out = augment(df, h, cfg, np.random.default_rng(1))
     n1, n0 = int(df["label"].sum()), int((df["label"] == 0).sum())
     assert (out["label"] == 1).sum() == 30 * n1
@@ -194,8 +196,8 @@ def test_symmetry_augmentation_rotates_or_mirrors_the_lateral_force():
                 assert candidates, "copy is not a D4 image of its original"
                 seen.add(tuple(candidates[0].ravel()))
     assert len(seen) == 8, "all eight symmetries should occur"
-    with pytest.raises(ValueError, match=r"label\.symmetry"):
-        AugmentConfig(symmetry="c6")
+    with pytest.raises(ValueError, match="symmetry"):
+        AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4, symmetry="c6")
 
 
 def test_label_dataset_end_to_end(tmp_path):
@@ -207,9 +209,9 @@ def test_label_dataset_end_to_end(tmp_path):
         mass = [1.3, 1.5][i % 2]
         make_log(root, f"lift_{i:02d}", seed=i, t_fail=t_fail, mass_kg=mass)
         truth[f"lift_{i:02d}"] = t_fail
-    ing = ingest_directories([root], robot, IngestConfig())
+    ing = ingest_directories([root], robot, INGEST)
     lifts = ing.lifts
-    cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4)
+    cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4, symmetry="none")
     det, tables = label_dataset(
         ing.samples, ing.pressure, lifts, [1, 6], 0.024, DET, 0.8, cfg, np.random.default_rng(3)
     )

@@ -30,32 +30,23 @@ import pandas as pd
 @dataclass(frozen=True)
 class AugmentConfig:
     """``epsilon`` (max ε, > 0 and < 1), total multiplicities ``augment_failure`` and
-    ``augment_success`` (≥ 1; 1 = no copies)."""
+    ``augment_success`` (≥ 1; 1 = no copies), ``symmetry`` (``none`` or ``d4``: copies also
+    rotated / mirrored by the square gripper's symmetries). From the ``label`` group
+    (``gompst.data.label.LabelSettings.augment``). Raises ``ValueError`` out of range."""
 
-    epsilon: float = 0.05
-    augment_failure: int = 30
-    augment_success: int = 4
-    symmetry: str = "none"
+    epsilon: float
+    augment_failure: int
+    augment_success: int
+    symmetry: str
 
     def __post_init__(self) -> None:
         if not 0.0 < self.epsilon < 1.0:
-            raise ValueError(f"label.epsilon must be in (0, 1), got {self.epsilon}")
+            raise ValueError(f"'epsilon' must be in (0, 1), got {self.epsilon}")
         if self.symmetry not in SYMMETRIES:
-            raise ValueError(
-                f"label.symmetry must be one of {sorted(SYMMETRIES)}, got {self.symmetry!r}"
-            )
+            raise ValueError(f"'symmetry' must be one of {sorted(SYMMETRIES)}, got {self.symmetry!r}")
         for key in ("augment_failure", "augment_success"):
             if int(getattr(self, key)) < 1:
-                raise ValueError(f"label.{key} must be ≥ 1, got {getattr(self, key)}")
-
-    @classmethod
-    def from_config(cls, cfg: Any) -> AugmentConfig:
-        return cls(
-            epsilon=float(cfg["epsilon"]),
-            augment_failure=int(cfg["augment_failure"]),
-            augment_success=int(cfg["augment_success"]),
-            symmetry=str(cfg.get("symmetry", "none")),
-        )
+                raise ValueError(f"'{key}' must be ≥ 1, got {getattr(self, key)}")
 
 
 def _d4_matrices() -> np.ndarray:

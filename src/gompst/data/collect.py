@@ -131,9 +131,10 @@ def shifted(values: np.ndarray, shift: float, spacing: str) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CollectConfig:
-    """Boundary-search settings (``conf/collect``). ``a_max_range`` [m/s²], ``j_max_range``
+    """Boundary-search settings (the ``collect`` group). ``a_max_range`` [m/s²], ``j_max_range``
     [m/s³], ``n_a``/``n_j`` levels, ``spacing`` (log|linear), ``passes`` per (mass, angle),
-    ``max_lifts_per_walk`` (None: the walk's natural bound), ``workers`` processes."""
+    ``max_lifts_per_walk`` (None: the walk's natural bound), ``workers`` processes, ``seed`` of
+    the per-lift seeds. Raises ``ValueError`` out of range."""
 
     masses_kg: tuple[float, ...]
     grasp_angles_deg: tuple[float, ...]
@@ -141,48 +142,26 @@ class CollectConfig:
     j_max_range: tuple[float, float]
     n_a: int
     n_j: int
-    spacing: str = "log"
-    passes: int = 1
-    max_lifts_per_walk: int | None = None
-    workers: int = 1
-    seed: int = 0
+    spacing: str
+    passes: int
+    max_lifts_per_walk: int | None
+    workers: int
+    seed: int
 
     def __post_init__(self) -> None:
         if not self.masses_kg or not self.grasp_angles_deg:
-            raise ValueError("collect.masses_kg and collect.grasp_angles_deg must not be empty")
+            raise ValueError("'masses_kg' and 'grasp_angles_deg' must not be empty")
         if any(m <= 0 for m in self.masses_kg):
-            raise ValueError(f"collect.masses_kg must be positive, got {self.masses_kg}")
+            raise ValueError(f"'masses_kg' must be positive, got {self.masses_kg}")
         if any(not 0.0 <= a <= 90.0 for a in self.grasp_angles_deg):
-            raise ValueError(
-                f"collect.grasp_angles_deg must be in [0, 90], got {self.grasp_angles_deg}"
-            )
+            raise ValueError(f"'grasp_angles_deg' must be in [0, 90], got {self.grasp_angles_deg}")
         if self.passes < 1 or self.workers < 1:
-            raise ValueError("collect.passes and collect.workers must be >= 1")
+            raise ValueError("'passes' and 'workers' must be >= 1")
+        for key in ("a_max_range", "j_max_range"):
+            if len(getattr(self, key)) != 2:
+                raise ValueError(f"'{key}' must be [low, high], got {getattr(self, key)}")
         levels(*self.a_max_range, self.n_a, self.spacing)
         levels(*self.j_max_range, self.n_j, self.spacing)
-
-    @classmethod
-    def from_config(cls, cfg: Any, seed: int) -> CollectConfig:
-        def pair(key: str) -> tuple[float, float]:
-            value = [float(v) for v in cfg[key]]
-            if len(value) != 2:
-                raise ValueError(f"collect.{key} must be [low, high], got {value}")
-            return value[0], value[1]
-
-        max_lifts = cfg.get("max_lifts_per_walk")
-        return cls(
-            masses_kg=tuple(float(m) for m in cfg["masses_kg"]),
-            grasp_angles_deg=tuple(float(a) for a in cfg["grasp_angles_deg"]),
-            a_max_range=pair("a_max_range"),
-            j_max_range=pair("j_max_range"),
-            n_a=int(cfg["n_a"]),
-            n_j=int(cfg["n_j"]),
-            spacing=str(cfg.get("spacing", "log")),
-            passes=int(cfg.get("passes", 1)),
-            max_lifts_per_walk=None if max_lifts is None else int(max_lifts),
-            workers=int(cfg.get("workers", 1)),
-            seed=int(seed),
-        )
 
     def a_levels(self, pass_index: int = 0) -> np.ndarray:
         base = levels(*self.a_max_range, self.n_a, self.spacing)

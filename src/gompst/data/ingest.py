@@ -79,45 +79,36 @@ class IngestConfig:
 
     ``savgol_window`` (odd, samples at the joint rate), ``savgol_polyorder`` (< window, ≥ 2 for
     ``diff_source="q"``), ``diff_source`` (``"q"`` or ``"qd"``), ``robot_name`` (logs naming
-    another robot are rejected), gap and coverage tolerances [s] passed to ``read_raw_log``.
+    another robot are rejected; the ``robot`` group's name, given by the caller), gap and coverage
+    tolerances [s] passed to ``read_raw_log``; the nominal ``joint_rate_hz`` / ``pressure_rate_hz``
+    and the ``raw_roots`` folders to ingest. Built by ``gompst.config.settings(params, "ingest",
+    IngestConfig, robot_name=...)``; raises ``ValueError`` out of range.
     """
 
-    savgol_window: int = 5
-    savgol_polyorder: int = 3
-    diff_source: str = "qd"
-    robot_name: str = "ur5"
-    joint_max_gap_s: float = 0.030
-    pressure_max_gap_s: float = 0.050
-    coverage_tol_s: float = 0.050
+    savgol_window: int
+    savgol_polyorder: int
+    diff_source: str
+    robot_name: str
+    joint_max_gap_s: float
+    pressure_max_gap_s: float
+    coverage_tol_s: float
+    joint_rate_hz: float
+    pressure_rate_hz: float
+    raw_roots: tuple[str, ...]
 
     def __post_init__(self) -> None:
         if self.savgol_window < 3 or self.savgol_window % 2 == 0:
-            raise ValueError(f"ingest.savgol_window must be odd and ≥ 3, got {self.savgol_window}")
+            raise ValueError(f"'savgol_window' must be odd and ≥ 3, got {self.savgol_window}")
         need = 2 if self.diff_source == "q" else 1
         if not need <= self.savgol_polyorder < self.savgol_window:
             raise ValueError(
-                f"ingest.savgol_polyorder must be in [{need}, {self.savgol_window - 1}] for "
+                f"'savgol_polyorder' must be in [{need}, {self.savgol_window - 1}] for "
                 f"diff_source={self.diff_source!r}, got {self.savgol_polyorder}"
             )
         if self.diff_source not in ("q", "qd"):
-            raise ValueError(f"ingest.diff_source must be 'q' or 'qd', got {self.diff_source!r}")
-
-    @classmethod
-    def from_config(cls, cfg: Any, robot_name: str) -> IngestConfig:
-        """From the ``ingest`` config group (missing keys take the defaults above)."""
-        keys = (
-            "savgol_window",
-            "savgol_polyorder",
-            "diff_source",
-            "joint_max_gap_s",
-            "pressure_max_gap_s",
-            "coverage_tol_s",
-        )
-        kwargs = {k: cfg[k] for k in keys if k in cfg}
-        for k in ("savgol_window", "savgol_polyorder"):
-            if k in kwargs:
-                kwargs[k] = int(kwargs[k])
-        return cls(robot_name=robot_name, **kwargs)
+            raise ValueError(f"'diff_source' must be 'q' or 'qd', got {self.diff_source!r}")
+        if not (self.joint_rate_hz > 0 and self.pressure_rate_hz > 0):
+            raise ValueError("'joint_rate_hz' and 'pressure_rate_hz' must be > 0")
 
 
 @dataclass(frozen=True)

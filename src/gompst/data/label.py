@@ -47,6 +47,7 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import median_filter
 
+from gompst.data.augment import AugmentConfig
 from gompst.data.ingest import S_COLS
 
 log = logging.getLogger(__name__)
@@ -56,38 +57,28 @@ P_ATM_KPA = 101.325
 
 @dataclass(frozen=True)
 class LossDetector:
-    """Suction-loss rule (module docstring). Times in s, pressures absolute in kPa."""
+    """Suction-loss rule (module docstring; the ``label.detector`` group, values and reasons in
+    ``conf/label/default.yaml``). Times in s, pressures absolute in kPa. Raises ``ValueError``
+    for a value out of range."""
 
-    p_atm_kpa: float = P_ATM_KPA
-    baseline_s: float = 0.1
-    median_samples: int = 3
-    min_vacuum_kpa: float = 5.0
-    lost_fraction: float = 0.5
-    onset_fraction: float = 0.95
-    confirm_s: float = 0.05
-    k_sigma: float = 8.0
+    p_atm_kpa: float
+    baseline_s: float
+    median_samples: int
+    min_vacuum_kpa: float
+    lost_fraction: float
+    onset_fraction: float
+    confirm_s: float
+    k_sigma: float
 
     def __post_init__(self) -> None:
         for key in ("onset_fraction", "lost_fraction"):
             if not 0.0 < getattr(self, key) < 1.0:
-                raise ValueError(
-                    f"label.detector.{key} must be in (0, 1), got {getattr(self, key)}"
-                )
+                raise ValueError(f"'{key}' must be in (0, 1), got {getattr(self, key)}")
         if self.median_samples < 1 or self.median_samples % 2 == 0:
-            raise ValueError(f"label.detector.median_samples must be odd, {self.median_samples}")
+            raise ValueError(f"'median_samples' must be odd, got {self.median_samples}")
         if self.baseline_s <= 0 or self.confirm_s < 0 or self.k_sigma <= 0:
-            raise ValueError("label.detector: baseline_s, k_sigma must be > 0, confirm_s >= 0")
+            raise ValueError("'baseline_s' and 'k_sigma' must be > 0, 'confirm_s' >= 0")
 
-    @classmethod
-    def from_config(cls, cfg: Any) -> LossDetector:
-        keys = cls.__dataclass_fields__
-        return cls(
-            **{
-                k: (int(cfg[k]) if k == "median_samples" else float(cfg[k]))
-                for k in keys
-                if k in cfg
-            }
-        )
 
     def detect(self, t_s: np.ndarray, p_kpa: np.ndarray) -> LossDetection:
         """Apply the rule to one lift's pressure samples ``t_s`` (M,) [s from the motion start]
@@ -134,6 +125,38 @@ class LossDetector:
         frac = (level - lam[i]) / (lam[i + 1] - lam[i])
         t_loss = float(t[i] + frac * (t[i + 1] - t[i]))
         return LossDetection("failed", t_loss, p_hold, sigma, v0, p_end)
+
+
+
+@dataclass(frozen=True)
+class LabelSettings:
+    """The ``label`` group: window spacing ``t_step_s`` (s), the history lengths ``h_values``,
+    the train share ``train_fraction`` of the lifts, the split/augmentation ``seed``, the
+    augmentation (``epsilon``, ``augment_failure``, ``augment_success``, ``symmetry``: see
+    :class:`~gompst.data.augment.AugmentConfig`) and the suction-loss ``detector``."""
+
+    t_step_s: float
+    h_values: tuple[int, ...]
+    train_fraction: float
+    seed: int
+    epsilon: float
+    augment_failure: int
+    augment_success: int
+    symmetry: str
+    detector: LossDetector
+
+    def __post_init__(self) -> None:
+        if not self.h_values or min(self.h_values) < 1:
+            raise ValueError(f"'h_values' must be positive history lengths, got {self.h_values}")
+        if not 0.0 < self.train_fraction < 1.0:
+            raise ValueError(f"'train_fraction' must be in (0, 1), got {self.train_fraction}")
+        _ = self.augment  # the augmentation's own checks, at construction
+
+    @property
+    def augment(self) -> AugmentConfig:
+        return AugmentConfig(
+            self.epsilon, self.augment_failure, self.augment_success, self.symmetry
+        )
 
 
 @dataclass(frozen=True)
