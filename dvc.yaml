@@ -11,6 +11,8 @@ stages:
       cmd: python stages/cell_calibration.py --regime ${item}
       deps:
         - stages/cell_calibration.py
+        - src/gompst/config.py
+        - src/gompst/io.py
         - src/gompst/cell
         - src/gompst/robot/model.py
         - src/gompst/robot/ik.py
@@ -44,6 +46,17 @@ stages:
       cmd: python stages/cell_targets.py --regime ${item}
       deps:
         - stages/cell_targets.py
+        - src/gompst/config.py
+        - src/gompst/constraints/analytic.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/collision.py
+        - src/gompst/constraints/learned.py
+        - src/gompst/constraints/multimodal_model.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/learn/mlp.py
+        - src/gompst/learn/modelfile.py
         - src/gompst/experiments/cell_targets.py
         - src/gompst/experiments/batch.py
         - src/gompst/problem.py
@@ -75,6 +88,9 @@ stages:
       cmd: python stages/cell_label_check.py --regime ${item}
       deps:
         - stages/cell_label_check.py
+        - src/gompst/config.py
+        - src/gompst/data/augment.py
+        - src/gompst/io.py
         - src/gompst/cell
         - src/gompst/robot/model.py
         - src/gompst/robot/ik.py
@@ -101,6 +117,10 @@ stages:
       cmd: python stages/collect.py --regime ${item}
       deps:
         - stages/collect.py
+        - src/gompst/config.py
+        - src/gompst/data/augment.py
+        - src/gompst/data/ingest.py
+        - src/gompst/io.py
         - src/gompst/data/collect.py
         - src/gompst/data/rawlog.py
         - src/gompst/data/label.py
@@ -133,6 +153,8 @@ stages:
       cmd: python stages/ingest.py --regime ${item}
       deps:
         - stages/ingest.py
+        - src/gompst/config.py
+        - src/gompst/io.py
         - src/gompst/data/ingest.py
         - src/gompst/data/rawlog.py
         - src/gompst/robot/specific_force.py
@@ -156,6 +178,11 @@ stages:
       cmd: python stages/label.py --regime ${item}
       deps:
         - stages/label.py
+        - src/gompst/config.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/robot/model.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/data/label.py
         - src/gompst/data/augment.py
         - src/gompst/data/ingest.py
@@ -181,6 +208,8 @@ stages:
     cmd: python stages/train.py --regime ${item.regime} train --h ${item.h} --arch ${item.arch}
     deps:
       - stages/train.py
+      - src/gompst/config.py
+      - src/gompst/io.py
       - src/gompst/learn/mlp.py
       - src/gompst/learn/train.py
       - src/gompst/learn/modelfile.py
@@ -221,6 +250,11 @@ stages:
     cmd: python stages/train.py --regime ${item.regime} select --h ${item.h}
     deps:
       - stages/train.py
+      - src/gompst/config.py
+      - src/gompst/io.py
+      - src/gompst/learn/metrics.py
+      - src/gompst/learn/mlp.py
+      - src/gompst/learn/train.py
       - src/gompst/learn/modelfile.py
       - data/${item.regime}/models/sweep/h${item.h}
     params:
@@ -240,6 +274,14 @@ stages:
       cmd: python stages/analytic.py --regime ${item}
       deps:
         - stages/analytic.py
+        - src/gompst/config.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/data/augment.py
+        - src/gompst/data/ingest.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/constraints/multimodal_model.py
         - src/gompst/constraints/analytic.py
         - src/gompst/robot/model.py
@@ -267,6 +309,12 @@ stages:
       cmd: python stages/compare_models.py --regime ${item}
       deps:
         - stages/compare_models.py
+        - src/gompst/config.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/io.py
+        - src/gompst/robot/model.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/constraints/analytic.py
         - src/gompst/constraints/multimodal_model.py
         - src/gompst/learn
@@ -304,6 +352,9 @@ stages:
     cmd: python stages/problems.py
     deps:
       - stages/problems.py
+      - src/gompst/config.py
+      - src/gompst/io.py
+      - src/gompst/robot/ik.py
       - src/gompst/problem.py
       - src/gompst/robot/model.py
       - src/gompst/robot/collision.py
@@ -324,6 +375,8 @@ stages:
       cmd: python stages/plan.py --regime ${item} --kind table
       deps:
         - stages/plan.py
+        - src/gompst/config.py
+        - src/gompst/io.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
@@ -358,6 +411,8 @@ stages:
       cmd: python stages/plan.py --regime ${item} --kind grid
       deps:
         - stages/plan.py
+        - src/gompst/config.py
+        - src/gompst/io.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
@@ -403,6 +458,14 @@ stages:
       cmd: python stages/evaluate.py --regime ${item}
       deps:
         - stages/evaluate.py
+        - src/gompst/config.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/planner/__init__.py
+        - src/gompst/planner/trajectory.py
+        - src/gompst/robot/collision.py
+        - src/gompst/robot/ik.py
+        - src/gompst/robot/model.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/evaluate.py
         - src/gompst/experiments/batch.py
@@ -437,6 +500,17 @@ stages:
       cmd: python stages/report.py --regime ${item}
       deps:
         - stages/report.py
+        - src/gompst/config.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/learned.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/io.py
+        - src/gompst/learn/mlp.py
+        - src/gompst/learn/modelfile.py
+        - src/gompst/planner/__init__.py
+        - src/gompst/planner/trajectory.py
+        - src/gompst/robot/model.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/report.py
         - src/gompst/experiments/figures.py

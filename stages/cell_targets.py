@@ -19,6 +19,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from gompst import config
 from gompst.config import HEADLINE, get, get_int, load_params
 from gompst.experiments.batch import run_chunks
 from gompst.experiments.cell_targets import (
@@ -29,10 +30,10 @@ from gompst.experiments.cell_targets import (
     target_tasks,
     targets_markdown,
 )
-from gompst.experiments.problems import load_problem
 from gompst.io import atomic_write_json, atomic_write_text
-from gompst.planner.plan import PlanRequest, plan
-from gompst.robot.model import load_robot
+from gompst.planner import PlannerSettings, PlanRequest, plan
+from gompst.problem import load_problem
+from gompst.robot.model import ObjectSettings, load_robot_from_params
 
 log = logging.getLogger("stages.cell_targets")
 
@@ -47,12 +48,16 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params, regime=args.regime)
     settings = TargetSettings.from_config(params)
-    robot = load_robot(params.robot, params.gripper)
+    robot = load_robot_from_params(params)
+    planner = config.settings(params, "planner", PlannerSettings)
+    # the block held for J-GOMP's collision geometry (the planner's default before it took one)
+    block_kg = config.settings(params, "object", ObjectSettings).default_mass_kg
     problems = [str(p) for p in get(params, "experiment.problems", list)]
     trajectories = {}
     for name in problems:
         problem = load_problem(Path(get(params, "paths.problems", str)) / f"{name}.yaml")
-        result = plan(PlanRequest(problem=problem, planner="jgomp"), robot, params)
+        request = PlanRequest(problem=problem, planner="jgomp", mass_kg=block_kg)
+        result = plan(request, robot, planner)
         if not result.feasible:
             raise SystemExit(f"J-GOMP found no plan for {name}: {result.reason}")
         trajectories[name] = result.trajectory

@@ -144,9 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     # the analytic models' own vacuum (the stage `analytic` may have measured it from the logs)
     sheet = SuctionDatasheet.from_settings(
         settings(params, "gripper", GripperSpec), settings(params, "object", ObjectSettings)
-    ).with_vacuum(
-        float(analytic.source["vacuum_kpa_gauge"])
-    )
+    ).with_vacuum(float(analytic.source["vacuum_kpa_gauge"]))
 
     tests = {}
     for h in h_values:

@@ -126,11 +126,11 @@ def run_target_tasks(context: TargetContext, tasks: list[TargetTask]) -> list[Ro
     from gompst.cell.executor import Executor
     from gompst.cell.lift import LiftRunner
     from gompst.cell.params import CellParams
-    from gompst.experiments.problems import load_problem
-    from gompst.robot.model import load_robot
+    from gompst.problem import load_problem
+    from gompst.robot.model import load_robot_from_params
 
     cfg = OmegaConf.create(context.params)
-    robot = load_robot(cfg.robot, cfg.gripper)
+    robot = load_robot_from_params(cfg)
     cell = CellParams.from_config(cfg.cell)
     runner = LiftRunner.from_params(robot, cfg)
     executors: dict[str, Executor] = {}
