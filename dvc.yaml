@@ -500,6 +500,19 @@ stages:
       cmd: python stages/report.py --regime ${item}
       deps:
         - stages/report.py
+        - src/gompst/cell/calibration.py
+        - src/gompst/cell/executor.py
+        - src/gompst/cell/lift.py
+        - src/gompst/cell/params.py
+        - src/gompst/cell/scene.py
+        - src/gompst/cell/sensor.py
+        - src/gompst/cell/simulate.py
+        - src/gompst/cell/suction.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/experiments/batch.py
+        - src/gompst/problem.py
+        - src/gompst/robot/collision.py
+        - src/gompst/robot/ik.py
         - src/gompst/config.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/learned.py
