@@ -14,6 +14,8 @@ the headline). Every stage and command works on one regime: :func:`regime_view` 
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -104,13 +106,32 @@ def load_params(path: Path | str = "params.yaml", regime: str | None = HEADLINE)
     """Load a composed ``params.yaml`` (read-only) as the view of ``regime``
     (:func:`regime_view`; default the headline regime; ``None``: the file as it is, all
     regimes' cells under ``cells``). A file without ``cells`` (a single cell at ``cell``, e.g.
-    written by hand) is returned as it is whatever ``regime`` says."""
+    written by hand) is returned as it is whatever ``regime`` says. The file is read strictly by
+    :func:`gompst.inputfiles.load_yaml_file` (size cap, UTF-8, YAML 1.2 core schema, duplicate
+    keys refused). Raises :class:`ConfigError` naming the file."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    from gompst.inputfiles import InputFileError, load_yaml_file
+
     path = Path(path)
-    if not path.is_file():
+    if not path.is_file() and not path.is_dir():
         raise ConfigError(f"{path}: parameter file not found (run `dvc exp run` or compose conf/)")
-    cfg = OmegaConf.load(path)
-    if not isinstance(cfg, DictConfig):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
+    try:
+        raw = load_yaml_file(path)
+    except InputFileError as exc:
+        raise ConfigError(str(exc)) from None
+    if not isinstance(raw, dict):
+        raise ConfigError(
+            f"{path}: expected a mapping of config groups at the top level, got "
+            f"{type(raw).__name__} (is this a params.yaml?)"
+        )
+    bad_keys = [k for k in raw if not isinstance(k, str)]
+    if bad_keys:
+        raise ConfigError(f"{path}: top-level key {bad_keys[0]!r} is not a string")
+    try:
+        cfg = OmegaConf.create(raw)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(f"{path}: not a valid configuration ({exc})") from None
     if regime is not None and "cells" in cfg:
         try:
             return regime_view(cfg, regime)
@@ -118,6 +139,88 @@ def load_params(path: Path | str = "params.yaml", regime: str | None = HEADLINE)
             raise ConfigError(f"{path}: {exc}") from None
     OmegaConf.set_readonly(cfg, True)
     return cfg
+
+
+#: Keys whose values are periods, rates, limits or masses: they must be > 0 wherever they appear
+#: (a zero period divides by zero, a negative limit makes every motion infeasible).
+POSITIVE_KEY_PATTERN = re.compile(r"(period|timestep|t_step|rate_hz|_limit_|mass_kg|density)")
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int | float):
+        return "number"
+    if isinstance(value, str):
+        return "string"
+    if isinstance(value, list):
+        return "list"
+    if isinstance(value, dict):
+        return "mapping"
+    return type(value).__name__
+
+
+def _check_node(value: Any, reference: Any, key: str, file: str) -> None:
+    kind, want = _kind(value), _kind(reference)
+    if want == "null":
+        return
+    if kind != want:
+        raise ConfigError(f"{file}: config key '{key}' must be a {want}, got {kind} {value!r}")
+    if kind == "number":
+        if not math.isfinite(value):
+            raise ConfigError(f"{file}: config key '{key}' must be finite, got {value}")
+        leaf = key.rsplit(".", 1)[-1]
+        if POSITIVE_KEY_PATTERN.search(leaf) and not value > 0:
+            raise ConfigError(f"{file}: config key '{key}' must be > 0, got {value}")
+    elif kind == "mapping":
+        for sub, ref in reference.items():
+            if sub not in value:
+                raise ConfigError(f"{file}: config key '{key}.{sub}' is missing")
+            _check_node(value[sub], ref, f"{key}.{sub}", file)
+    elif kind == "list":
+        numeric = bool(reference) and all(_kind(r) == "number" for r in reference)
+        for i, item in enumerate(value):
+            if numeric:
+                _check_node(item, reference[0], f"{key}[{i}]", file)
+                leaf = key.rsplit(".", 1)[-1]
+                if POSITIVE_KEY_PATTERN.search(leaf) and not item > 0:
+                    raise ConfigError(f"{file}: config key '{key}[{i}]' must be > 0, got {item}")
+
+
+def check_params(
+    cfg: DictConfig,
+    groups: Sequence[str],
+    file: Path | str = "params",
+    reference: DictConfig | Path | str | None = None,
+    regime: str | None = HEADLINE,
+) -> None:
+    """Check the config ``groups`` of ``cfg`` against ``reference`` (default: the repository's
+    ``params.yaml``, skipped when absent): every reference key present, of the same kind (number,
+    string, bool, list, mapping; a null reference takes anything), numbers finite, numeric list
+    entries numbers, and keys matching :data:`POSITIVE_KEY_PATTERN` > 0. Keys the reference does
+    not have are left to the code that reads them; ``regime`` selects the reference's view (as
+    :func:`load_params`). Raises :class:`ConfigError` naming the file and the key."""
+    if reference is None:
+        reference = REPO_ROOT / "params.yaml"
+        if not reference.is_file():
+            return
+    from omegaconf.errors import OmegaConfBaseException
+
+    ref = load_params(reference, regime) if isinstance(reference, Path | str) else reference
+    file = str(file)
+    try:
+        user = OmegaConf.to_container(cfg, resolve=True)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(f"{file}: cannot resolve an interpolation ({exc})") from None
+    ref_raw = OmegaConf.to_container(ref, resolve=True)
+    for group in groups:
+        if group not in ref_raw:
+            continue
+        if group not in user:
+            raise ConfigError(f"{file}: config group '{group}' is missing")
+        _check_node(user[group], ref_raw[group], group, file)
 
 
 def get(cfg: DictConfig, key: str, kind: type | tuple[type, ...] | None = None) -> Any:

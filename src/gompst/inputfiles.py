@@ -28,11 +28,12 @@ import math
 import re
 import stat
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import yaml
 
 __all__ = [
+    "DECIMAL_PATTERN",
     "DEFAULT_MAX_BYTES",
     "DEFAULT_MAX_NODES",
     "InputFileError",
@@ -41,6 +42,7 @@ __all__ = [
     "load_json_text",
     "load_yaml_file",
     "load_yaml_text",
+    "parse_decimal",
     "read_bytes_capped",
     "read_text_file",
 ]
@@ -54,6 +56,15 @@ DEFAULT_MAX_NODES = 20_000
 
 UTF8_BOM = b"\xef\xbb\xbf"
 
+#: An ASCII decimal number as people and recorders write it: ``-1``, ``0.5``, ``.5``, ``1e-3``,
+#: ``nan``/``inf`` (case-insensitive; callers reject them where a finite value is needed).
+#: Python's ``float()`` also takes ``0_5``, ``1_000`` and non-ASCII digits (``١٢``); none of them
+#: is a number any recorder writes, so each is refused rather than silently read.
+DECIMAL_PATTERN = re.compile(
+    r"[+-]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)",
+    re.IGNORECASE,
+)
+
 
 class InputFileError(ValueError):
     """An input file cannot be read as what it should be. ``path``, ``field`` (``"-"`` for the
@@ -64,6 +75,15 @@ class InputFileError(ValueError):
         self.field = field
         self.reason = reason
         super().__init__(f"{path}: {reason}" if field == "-" else f"{path}: {field}: {reason}")
+
+
+def parse_decimal(text: str) -> float:
+    """``float(text)`` for a :data:`DECIMAL_PATTERN` number (surrounding blanks allowed); raises
+    ``ValueError`` for anything else."""
+    stripped = text.strip()
+    if not DECIMAL_PATTERN.fullmatch(stripped):
+        raise ValueError(f"not a decimal number: {text!r}")
+    return float(stripped)
 
 
 def read_bytes_capped(path: Path | str, max_bytes: int = DEFAULT_MAX_BYTES) -> bytes:
@@ -138,7 +158,7 @@ _YAML12_RESOLVERS: tuple[tuple[str, re.Pattern[str], list[str]], ...] = (
 class _Yaml12Resolver(yaml.resolver.BaseResolver):
     """Implicit tags of the YAML 1.2 core schema (PyYAML ships only the 1.1 ones)."""
 
-    yaml_implicit_resolvers: dict = {}
+    yaml_implicit_resolvers: ClassVar[dict] = {}
 
 
 for _tag, _regexp, _first in _YAML12_RESOLVERS:
@@ -334,7 +354,9 @@ def _no_constant(path: Path | str):
 def load_json_text(text: str, path: Path | str = "<json>") -> Any:
     """Parse JSON strictly (duplicate keys and NaN/Infinity refused)."""
     try:
-        return json.loads(text, object_pairs_hook=_no_duplicates(path), parse_constant=_no_constant(path))
+        return json.loads(
+            text, object_pairs_hook=_no_duplicates(path), parse_constant=_no_constant(path)
+        )
     except json.JSONDecodeError as exc:
         raise InputFileError(
             path, f"not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"

@@ -40,9 +40,9 @@ def test_lift_command_writes_a_log(tmp_path, capsys, regime, mass, angle):
 @pytest.mark.parametrize(
     ("argv", "field"),
     [
-        (["--mass", "7", "--angle-deg", "0", "--a-max", "4", "--j-max", "40"], "mass_kg"),
-        (["--mass", "1.3", "--angle-deg", "95", "--a-max", "4", "--j-max", "40"], "grasp_angle"),
-        (["--mass", "1.3", "--angle-deg", "0", "--a-max", "-4", "--j-max", "40"], "a_max"),
+        (["--mass", "7", "--angle-deg", "0", "--a-max", "4", "--j-max", "40"], "--mass"),
+        (["--mass", "1.3", "--angle-deg", "95", "--a-max", "4", "--j-max", "40"], "--angle-deg"),
+        (["--mass", "1.3", "--angle-deg", "0", "--a-max", "-4", "--j-max", "40"], "--a-max"),
     ],
 )
 def test_lift_bad_input_exit_2(argv, field, capsys):

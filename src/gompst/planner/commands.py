@@ -4,22 +4,26 @@ Last stdout line (JSON): ``feasible``, ``motion_time_s``, ``compute_time_s``, ``
 ``t_step``, ``qp_solves`` (+ ``status``, ``reason``, ``worst_violation``, ``iterations``,
 ``planner``, ``out``). Exit 0 when feasible, 2 on bad input (malformed problem file, goal out of
 reach, start outside the joint limits, model file missing or for another ``t_step`` …), 3 when
-infeasible (e.g. goal in collision, no feasible horizon).
+infeasible (e.g. goal in collision, no feasible horizon). An option that does not apply to the
+preset is an error (``--d-safe`` is GOMP-ST's alone; ``jgomp`` takes no ``--model``), and ``--out``
+is checked before the plan is computed.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
-from pathlib import Path
 
 from gompst.cli import (
     EXIT_INFEASIBLE,
     EXIT_OK,
     BadInput,
     CommandResult,
+    check_output_file,
     load_params_or_bad_input,
     load_problem_or_bad_input,
+    number_option,
+    path_option,
 )
 
 log = logging.getLogger(__name__)
@@ -35,15 +39,49 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="time-optimal motion plan for a problem file",
         description=__doc__.splitlines()[0],
     )
-    p.add_argument("--problem", required=True, type=Path, help="problem file (YAML)")
+    p.add_argument("--problem", required=True, type=path_option, help="problem file (YAML)")
     p.add_argument("--planner", required=True, choices=PRESETS, help="planner preset")
-    p.add_argument("--model", type=Path, default=None, help="constraint model file")
-    p.add_argument("--mass", type=float, default=None, help="held mass (kg)")
-    p.add_argument("--d-safe", type=float, default=None, help="GOMP-ST threshold in [0, 1)")
-    p.add_argument("--t-step", type=float, default=None, help="waypoint spacing (s)")
-    p.add_argument("--params", type=Path, default=None, help="params.yaml (default: the repo's)")
-    p.add_argument("--out", required=True, type=Path, help="trajectory file to write (.npz)")
+    p.add_argument(
+        "--model",
+        type=path_option,
+        default=None,
+        help="constraint model file (gompst: the learned .pt; gompfit-*: the analytic .json)",
+    )
+    p.add_argument(
+        "--mass", type=number_option("mass"), default=None, help="held mass (kg), 0.05..5"
+    )
+    p.add_argument(
+        "--d-safe",
+        type=number_option("d_safe"),
+        default=None,
+        help="GOMP-ST threshold in [0, 1) (gompst only)",
+    )
+    p.add_argument(
+        "--t-step",
+        type=number_option("t_step"),
+        default=None,
+        help="waypoint spacing (s), a multiple of the control period, at most 1",
+    )
+    p.add_argument(
+        "--params", type=path_option, default=None, help="params.yaml (default: the repo's)"
+    )
+    p.add_argument("--out", required=True, type=path_option, help="trajectory file to write (.npz)")
     p.set_defaults(handler=run_plan)
+
+
+#: Config groups ``gompst plan`` reads (checked against the repository's params first).
+PLAN_PARAM_GROUPS = ("robot", "gripper", "object", "planner")
+
+
+def check_preset_options(args: argparse.Namespace) -> None:
+    """Raise :class:`BadInput` for an option the chosen preset does not use (it would be ignored
+    silently otherwise) or a required one it lacks."""
+    if args.d_safe is not None and args.planner != "gompst":
+        raise BadInput(f"--d-safe applies to the gompst preset only, not {args.planner}")
+    if args.model is not None and args.planner == "jgomp":
+        raise BadInput("--model does not apply to jgomp (it has no suction constraint)")
+    if args.model is None and args.planner == "gompst":
+        raise BadInput("--model is required for gompst (the learned model file, .pt)")
 
 
 def run_plan(args: argparse.Namespace) -> CommandResult:
@@ -51,11 +89,11 @@ def run_plan(args: argparse.Namespace) -> CommandResult:
     from gompst.planner.plan import PlanInputError, PlanRequest, plan
     from gompst.robot.model import load_robot
 
-    params = load_params_or_bad_input(args.params)
+    check_preset_options(args)
+    check_output_file(args.out, "--out")
+    params = load_params_or_bad_input(args.params, PLAN_PARAM_GROUPS)
     problem = load_problem_or_bad_input(args.problem)
     mass = args.mass
-    if mass is not None and not mass > 0:
-        raise BadInput(f"--mass must be > 0 kg, got {mass}")
     d_safe = args.d_safe
     if args.planner == "gompst" and d_safe is None:
         d_safe = get_float(params, "planner.d_safe", minimum=0.0, maximum=1.0)
@@ -76,7 +114,7 @@ def run_plan(args: argparse.Namespace) -> CommandResult:
     )
     try:
         result = plan(request, robot, params)
-    except (PlanInputError, ConfigError) as exc:
+    except PlanInputError as exc:
         raise BadInput(str(exc)) from None
     payload = {
         "feasible": result.feasible,
@@ -94,6 +132,9 @@ def run_plan(args: argparse.Namespace) -> CommandResult:
     }
     if not result.feasible:
         return CommandResult(payload, EXIT_INFEASIBLE)
-    result.trajectory.save(args.out)
+    try:
+        result.trajectory.save(args.out)
+    except OSError as exc:  # checked before planning; the folder can still vanish meanwhile
+        raise BadInput(f"--out {args.out}: cannot write ({exc.strerror or exc})") from None
     payload["out"] = str(args.out)
     return CommandResult(payload, EXIT_OK)
