@@ -351,12 +351,13 @@ def _no_constant(path: Path | str):
     return hook
 
 
-def load_json_text(text: str, path: Path | str = "<json>") -> Any:
-    """Parse JSON strictly (duplicate keys and NaN/Infinity refused)."""
+def load_json_text(text: str, path: Path | str = "<json>", allow_nan: bool = False) -> Any:
+    """Parse JSON strictly: duplicate keys refused, and the non-standard ``NaN``/``Infinity``
+    unless ``allow_nan`` (a file written by Python's ``json`` with undefined metrics has them;
+    the caller then checks the fields that must be finite)."""
+    constant = {"parse_constant": _no_constant(path)} if not allow_nan else {}
     try:
-        return json.loads(
-            text, object_pairs_hook=_no_duplicates(path), parse_constant=_no_constant(path)
-        )
+        return json.loads(text, object_pairs_hook=_no_duplicates(path), **constant)
     except json.JSONDecodeError as exc:
         raise InputFileError(
             path, f"not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
@@ -365,9 +366,11 @@ def load_json_text(text: str, path: Path | str = "<json>") -> Any:
         raise InputFileError(path, "nested too deeply to be read") from None
 
 
-def load_json_file(path: Path | str, max_bytes: int = DEFAULT_MAX_BYTES) -> Any:
+def load_json_file(
+    path: Path | str, max_bytes: int = DEFAULT_MAX_BYTES, allow_nan: bool = False
+) -> Any:
     """:func:`read_text_file` then :func:`load_json_text`."""
-    return load_json_text(read_text_file(path, max_bytes), path)
+    return load_json_text(read_text_file(path, max_bytes), path, allow_nan)
 
 
 def check_finite_tree(value: Any, path: Path | str, where: str = "") -> None:

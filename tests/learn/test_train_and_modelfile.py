@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import zipfile
 
@@ -129,17 +130,19 @@ def test_bad_model_files_raise_model_file_error(tmp_path, mutate, match):
         load_model(path)
 
 
-def test_corrupt_archive_without_checksum(tmp_path):
+def test_corrupt_archive_with_matching_checksum(tmp_path):
+    """A card whose weights_sha256 matches a corrupt archive: the reader, not the hash, refuses."""
     _, path = _saved(tmp_path)
-    _edit_card(path, weights_sha256="")
     data = bytearray(path.read_bytes())
     path.write_bytes(bytes(data[: len(data) // 2]))
+    _edit_card(path, weights_sha256=hashlib.sha256(path.read_bytes()).hexdigest())
     with pytest.raises(ModelFileError, match="corrupt or truncated") as err:
         load_model(path)
     assert "Traceback" not in str(err.value)
     # A valid archive holding pickled code is refused by weights_only=True.
     with zipfile.ZipFile(path, "w") as zf:
         zf.writestr("x/data.pkl", b"garbage")
+    _edit_card(path, weights_sha256=hashlib.sha256(path.read_bytes()).hexdigest())
     with pytest.raises(ModelFileError, match=r"model\.pt"):
         load_model(path)
 

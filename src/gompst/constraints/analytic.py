@@ -16,7 +16,6 @@ in one JSON file written by the ``analytic`` stage.
 from __future__ import annotations
 
 import abc
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -197,15 +196,53 @@ def save_analytic_models(path: Path | str, fits: list[MultimodalFit], source: di
 
 
 def load_analytic_models(path: Path | str) -> AnalyticModels:
-    """Read :func:`save_analytic_models` output; ``ValueError`` naming the file if malformed."""
+    """Read :func:`save_analytic_models` output strictly (size cap, no duplicate keys); raises
+    ``ValueError`` naming the file and the field if malformed: every entry needs a finite
+    ``mass_kg`` > 0 (unique), ``a_fail_unimodal_m_s2`` > 0, non-empty finite
+    ``poly_coeffs_increasing_rad`` and ``theta_max_rad`` in (0, π]."""
+    from gompst.inputfiles import InputFileError, load_json_file
+
     path = Path(path)
     try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-        entries = {float(e["mass_kg"]): e for e in raw["masses"]}
-        for e in entries.values():
-            float(e["a_fail_unimodal_m_s2"])
-            [float(c) for c in e["poly_coeffs_increasing_rad"]]
-            float(e["theta_max_rad"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ValueError(f"{path}: not a valid analytic model file ({exc})") from None
-    return AnalyticModels(entries=entries, source=dict(raw.get("source", {})))
+        raw = load_json_file(path)
+    except InputFileError as exc:
+        raise ValueError(f"not a valid analytic model file ({exc})") from None
+
+    def bad(where: str, reason: str) -> ValueError:
+        return ValueError(f"{path}: field '{where}': {reason}")
+
+    def number(entry: dict, where: str, key: str, lo: float, hi: float) -> float:
+        value = entry.get(key)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad(f"{where}.{key}", f"must be a number, got {value!r}")
+        if not (math.isfinite(value) and lo < value <= hi):
+            raise bad(f"{where}.{key}", f"must be in ({lo}, {hi:.6g}], got {value}")
+        return float(value)
+
+    if not isinstance(raw, dict) or not isinstance(raw.get("masses"), list) or not raw["masses"]:
+        raise bad("masses", "the file must be an object with a non-empty list 'masses'")
+    entries: dict[float, dict[str, Any]] = {}
+    for i, entry in enumerate(raw["masses"]):
+        where = f"masses[{i}]"
+        if not isinstance(entry, dict):
+            raise bad(where, "must be an object")
+        mass = number(entry, where, "mass_kg", 0.0, 1.0e3)
+        if mass in entries:
+            raise bad(f"{where}.mass_kg", f"mass {mass} kg appears twice")
+        number(entry, where, "a_fail_unimodal_m_s2", 0.0, 1.0e4)
+        number(entry, where, "theta_max_rad", 0.0, math.pi + 1e-12)
+        coeffs = entry.get("poly_coeffs_increasing_rad")
+        if (
+            not isinstance(coeffs, list)
+            or not coeffs
+            or not all(
+                isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c)
+                for c in coeffs
+            )
+        ):
+            raise bad(f"{where}.poly_coeffs_increasing_rad", "must be a non-empty list of numbers")
+        entries[mass] = entry
+    source = raw.get("source", {})
+    if not isinstance(source, dict):
+        raise bad("source", "must be an object")
+    return AnalyticModels(entries=entries, source=dict(source))

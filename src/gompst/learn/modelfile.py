@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import io
-import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -24,6 +23,13 @@ from gompst.io import atomic_write_bytes, atomic_write_json
 from gompst.learn.mlp import INPUT_DEFINITION, SuctionMLP, input_size
 
 FORMAT_VERSION = 1
+#: The only frame the specific-force input is defined in (``gompst.robot.specific_force``).
+CARD_FRAME = "suction_tool"
+#: Size caps [bytes], checked before reading: a card is ~2 kB, the weights of the largest
+#: architecture tried (hidden 256×3, h = 12) ~0.6 MB.
+MAX_CARD_BYTES = 1024 * 1024
+MAX_WEIGHTS_BYTES = 64 * 1024 * 1024
+_SHA256_HEX = frozenset("0123456789abcdef")
 
 
 class ModelFileError(ValueError):
@@ -98,53 +104,97 @@ def _field(card_file: Path, raw: dict, key: str, kind: type | tuple[type, ...]) 
         raise ModelFileError(card_file, f"card field '{key}' is missing")
     value = raw[key]
     if not isinstance(value, kind) or isinstance(value, bool):
-        raise ModelFileError(card_file, f"card field '{key}' has the wrong type {type(value)}")
+        names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+        raise ModelFileError(
+            card_file, f"card field '{key}' must be {names}, got {type(value).__name__}"
+        )
     return value
 
 
 def read_card(card_file: Path | str) -> ModelCard:
-    """Parse and validate a model card (JSON)."""
+    """Parse and validate a model card (JSON) like a schema: strict JSON (no duplicate keys; NaN
+    only inside ``metrics``/``training``, where an undefined metric is written as NaN), only the
+    known fields, each of its type; ``frame`` must be :data:`CARD_FRAME`;
+    ``weights_sha256`` a 64-digit hex SHA-256 (required: it ties the card to its weights).
+    Raises :class:`ModelFileError` naming the file and the field."""
+    from gompst.inputfiles import InputFileError, check_finite_tree, load_json_file
+
     card_file = Path(card_file)
-    if not card_file.is_file():
+    if not card_file.exists():
         raise ModelFileError(card_file, "model card not found")
     try:
-        raw = json.loads(card_file.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelFileError(card_file, f"model card is not valid JSON ({exc})") from None
+        raw = load_json_file(card_file, MAX_CARD_BYTES, allow_nan=True)
+        if isinstance(raw, dict):
+            check_finite_tree(
+                {k: v for k, v in raw.items() if k not in ("metrics", "training")}, card_file
+            )
+    except InputFileError as exc:
+        raise ModelFileError(card_file, exc.reason if exc.field == "-" else str(exc)) from None
     if not isinstance(raw, dict):
         raise ModelFileError(card_file, "model card must be a JSON object")
+    known = set(ModelCard.__dataclass_fields__)
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise ModelFileError(
+            card_file, f"card field '{unknown[0]}' is not a model-card field ({sorted(known)})"
+        )
     version = _field(card_file, raw, "format_version", int)
     if version != FORMAT_VERSION:
         raise ModelFileError(card_file, f"unsupported format_version {version}")
     h = _field(card_file, raw, "h", int)
-    if h < 1:
-        raise ModelFileError(card_file, f"card field 'h' must be >= 1, got {h}")
+    if not 1 <= h <= 1000:
+        raise ModelFileError(card_file, f"card field 'h' must be in [1, 1000], got {h}")
     t_step = float(_field(card_file, raw, "t_step_s", (int, float)))
-    if not (math.isfinite(t_step) and t_step > 0):
-        raise ModelFileError(card_file, f"card field 't_step_s' must be > 0, got {t_step}")
+    if not (math.isfinite(t_step) and 0 < t_step <= 10.0):
+        raise ModelFileError(card_file, f"card field 't_step_s' must be in (0, 10] s, got {t_step}")
     hidden = _field(card_file, raw, "hidden_sizes", list)
-    if not hidden or not all(isinstance(n, int) and n > 0 for n in hidden):
-        raise ModelFileError(card_file, f"card field 'hidden_sizes' is invalid: {hidden}")
+    if not hidden or not all(
+        isinstance(n, int) and not isinstance(n, bool) and 0 < n <= 4096 for n in hidden
+    ):
+        raise ModelFileError(
+            card_file, f"card field 'hidden_sizes' must list layer widths in [1, 4096]: {hidden}"
+        )
     norm = _field(card_file, raw, "normalisation", dict)
+    extra = sorted(set(norm) - {"mean", "std"})
+    if extra:
+        raise ModelFileError(card_file, f"card field 'normalisation.{extra[0]}' is unknown")
     for key in ("mean", "std"):
         vec = norm.get(key)
         if not isinstance(vec, list) or len(vec) != input_size(h):
             raise ModelFileError(
                 card_file, f"card field 'normalisation.{key}' must list {input_size(h)} numbers"
             )
-        if not all(isinstance(v, int | float) and math.isfinite(v) for v in vec):
+        if not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in vec
+        ):
             raise ModelFileError(card_file, f"card field 'normalisation.{key}' is not finite")
+    frame = raw.get("frame", CARD_FRAME)
+    if frame != CARD_FRAME:
+        raise ModelFileError(card_file, f"card field 'frame' must be {CARD_FRAME!r}, got {frame!r}")
+    for key in ("metrics", "training"):
+        if not isinstance(raw.get(key, {}), dict):
+            raise ModelFileError(card_file, f"card field '{key}' must be a JSON object")
+    weights_sha256 = _field(card_file, raw, "weights_sha256", str)
+    if len(weights_sha256) != 64 or not set(weights_sha256) <= _SHA256_HEX:
+        raise ModelFileError(
+            card_file,
+            f"card field 'weights_sha256' must be the 64-digit hex SHA-256 of the weights, "
+            f"got {weights_sha256!r}",
+        )
+    training_data_hash = _field(card_file, raw, "training_data_hash", str)
+    if not training_data_hash.strip():
+        raise ModelFileError(card_file, "card field 'training_data_hash' must not be empty")
     return ModelCard(
         h=h,
         t_step_s=t_step,
         hidden_sizes=tuple(hidden),
         normalisation={"mean": list(norm["mean"]), "std": list(norm["std"])},
-        training_data_hash=str(_field(card_file, raw, "training_data_hash", str)),
+        training_data_hash=training_data_hash,
         input_definition=str(_field(card_file, raw, "input_definition", str)),
-        frame=str(raw.get("frame", "suction_tool")),
+        frame=frame,
         metrics=dict(raw.get("metrics", {})),
         training=dict(raw.get("training", {})),
-        weights_sha256=str(_field(card_file, raw, "weights_sha256", str)),
+        weights_sha256=weights_sha256,
         format_version=version,
     )
 
@@ -178,10 +228,15 @@ def load_model(
             card_file,
             f"model was trained with t_step_s={card.t_step_s}, expected {expected_t_step_s}",
         )
-    if not weights_path.is_file():
+    from gompst.inputfiles import InputFileError, read_bytes_capped
+
+    if not weights_path.exists():
         raise ModelFileError(weights_path, "weights file not found")
-    payload = weights_path.read_bytes()
-    if card.weights_sha256 and hashlib.sha256(payload).hexdigest() != card.weights_sha256:
+    try:
+        payload = read_bytes_capped(weights_path, MAX_WEIGHTS_BYTES)
+    except InputFileError as exc:
+        raise ModelFileError(weights_path, exc.reason) from None
+    if hashlib.sha256(payload).hexdigest() != card.weights_sha256:
         raise ModelFileError(
             weights_path,
             "weights file does not match the card's weights_sha256 (corrupt or "
@@ -211,6 +266,12 @@ def load_model(
                 weights_path,
                 f"tensor '{key}' has shape {tuple(state[key].shape)}, the card's "
                 f"architecture needs {tuple(tensor.shape)}",
+            )
+        if not tensor.is_floating_point() or not state[key].is_floating_point():
+            raise ModelFileError(weights_path, f"tensor '{key}' is not floating point")
+        if not bool(torch.isfinite(state[key]).all()):
+            raise ModelFileError(
+                weights_path, f"tensor '{key}' holds NaN or inf values (a diverged training?)"
             )
     module.load_state_dict({k: v.to(torch.float32) for k, v in state.items()})
     mean = torch.tensor(card.normalisation["mean"], dtype=torch.float32)
