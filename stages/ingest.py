@@ -13,8 +13,14 @@ import logging
 import sys
 from pathlib import Path
 
-from gompst.config import HEADLINE, get, load_params
-from gompst.data.ingest import IngestConfig, filter_sweep, ingest_directories, write_interim
+from gompst.config import HEADLINE, ConfigError, get, load_params
+from gompst.data.ingest import (
+    IngestConfig,
+    IngestInputError,
+    filter_sweep,
+    ingest_directories,
+    write_interim,
+)
 from gompst.io import atomic_write_json
 from gompst.robot.model import load_robot_from_params
 
@@ -35,14 +41,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    params = load_params(args.params, regime=args.regime)
-    robot = load_robot_from_params(params)
-    cfg = IngestConfig.from_config(params.ingest, robot_name=str(get(params, "robot.name", str)))
-    roots = [Path(r) for r in get(params, "ingest.raw_roots", list)]
-    if args.filter_sweep:
-        print(json.dumps(filter_sweep(roots, robot, cfg), indent=1))
-        return 0
-    result = ingest_directories(roots, robot, cfg, progress=True)
+    try:
+        params = load_params(args.params, regime=args.regime)
+        robot = load_robot_from_params(params)
+        cfg = IngestConfig.from_config(
+            params.ingest, robot_name=str(get(params, "robot.name", str))
+        )
+        roots = [Path(r) for r in get(params, "ingest.raw_roots", list)]
+        if args.filter_sweep:
+            print(json.dumps(filter_sweep(roots, robot, cfg), indent=1))
+            return 0
+        result = ingest_directories(roots, robot, cfg, progress=True)
+    except (ConfigError, IngestInputError) as exc:
+        log.error("%s: %s", args.params, exc)
+        return 2
     summary = write_interim(result, get(params, "paths.interim", str), cfg)
     results_dir = Path(get(params, "paths.results", str)) / "data"
     atomic_write_json(results_dir / "ingest_summary.json", summary)

@@ -91,32 +91,55 @@ class IngestConfig:
     coverage_tol_s: float = 0.050
 
     def __post_init__(self) -> None:
+        from gompst.config import ConfigError
+
         if self.savgol_window < 3 or self.savgol_window % 2 == 0:
-            raise ValueError(f"ingest.savgol_window must be odd and ≥ 3, got {self.savgol_window}")
-        need = 2 if self.diff_source == "q" else 1
-        if not need <= self.savgol_polyorder < self.savgol_window:
-            raise ValueError(
-                f"ingest.savgol_polyorder must be in [{need}, {self.savgol_window - 1}] for "
-                f"diff_source={self.diff_source!r}, got {self.savgol_polyorder}"
+            raise ConfigError(
+                f"config key 'ingest.savgol_window' must be odd and ≥ 3, got {self.savgol_window}"
             )
         if self.diff_source not in ("q", "qd"):
-            raise ValueError(f"ingest.diff_source must be 'q' or 'qd', got {self.diff_source!r}")
+            raise ConfigError(
+                f"config key 'ingest.diff_source' must be 'q' or 'qd', got {self.diff_source!r}"
+            )
+        need = 2 if self.diff_source == "q" else 1
+        if not need <= self.savgol_polyorder < self.savgol_window:
+            raise ConfigError(
+                f"config key 'ingest.savgol_polyorder' must be in [{need}, "
+                f"{self.savgol_window - 1}] for diff_source={self.diff_source!r}, got "
+                f"{self.savgol_polyorder}"
+            )
+        for key in ("joint_max_gap_s", "pressure_max_gap_s", "coverage_tol_s"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and 0.0 < value <= 10.0):
+                raise ConfigError(f"config key 'ingest.{key}' must be in (0, 10] s, got {value}")
 
     @classmethod
     def from_config(cls, cfg: Any, robot_name: str) -> IngestConfig:
-        """From the ``ingest`` config group (missing keys take the defaults above)."""
-        keys = (
-            "savgol_window",
-            "savgol_polyorder",
-            "diff_source",
-            "joint_max_gap_s",
-            "pressure_max_gap_s",
-            "coverage_tol_s",
-        )
-        kwargs = {k: cfg[k] for k in keys if k in cfg}
-        for k in ("savgol_window", "savgol_polyorder"):
-            if k in kwargs:
-                kwargs[k] = int(kwargs[k])
+        """From the ``ingest`` config group (missing keys take the defaults above); raises
+        :class:`gompst.config.ConfigError` naming the key for a wrong type or range."""
+        from gompst.config import ConfigError
+
+        kinds = {
+            "savgol_window": int,
+            "savgol_polyorder": int,
+            "diff_source": str,
+            "joint_max_gap_s": float,
+            "pressure_max_gap_s": float,
+            "coverage_tol_s": float,
+        }
+        kwargs: dict[str, Any] = {}
+        for key, kind in kinds.items():
+            if key not in cfg:
+                continue
+            value = cfg[key]
+            ok = isinstance(value, kind) and not isinstance(value, bool)
+            if kind is float and isinstance(value, int) and not isinstance(value, bool):
+                value, ok = float(value), True
+            if not ok:
+                raise ConfigError(
+                    f"config key 'ingest.{key}' must be {kind.__name__}, got {value!r}"
+                )
+            kwargs[key] = value
         return cls(robot_name=robot_name, **kwargs)
 
 
@@ -305,20 +328,40 @@ def ingest_lift(raw: RawLog, robot: Any, cfg: IngestConfig) -> IngestedLift:
     row["n_samples"] = len(samples)
     row["duration_s"] = float(t_uniform[-1] - t_uniform[0])
     row["joint_period_s"] = dt
-    row["truth_failed"], row["truth_t_fail_s"], row["truth_t_vent_s"] = _truth_outcome(raw, t0)
-    return IngestedLift(
-        meta.lift_id, samples, pressure, row, _filter_error(raw, t_uniform, q, qd, qdd, s, robot)
-    )
+    # Ground truth is a diagnostic: a malformed truth file never rejects the lift.
+    try:
+        truth_outcome = _truth_outcome(raw, t0)
+    except (ValueError, TypeError, IndexError) as exc:
+        log.warning("%s: truth.json/npz ignored (%s)", raw.path, exc)
+        truth_outcome = (None, math.nan, math.nan)
+    try:
+        filter_error = _filter_error(raw, t_uniform, q, qd, qdd, s, robot)
+    except (ValueError, TypeError, IndexError) as exc:
+        log.warning("%s: truth.npz ignored (%s)", raw.path, exc)
+        filter_error = None
+    row["truth_failed"], row["truth_t_fail_s"], row["truth_t_vent_s"] = truth_outcome
+    return IngestedLift(meta.lift_id, samples, pressure, row, filter_error)
+
+
+class IngestInputError(ValueError):
+    """The batch itself cannot be read (a raw root that does not exist); names the root."""
 
 
 def find_lift_folders(roots: Iterable[Path | str]) -> list[Path]:
     """Every candidate lift folder: the immediate, non-hidden sub-directories of each root
-    (sorted). A folder without ``meta.json`` is still a candidate (it will be rejected)."""
+    (sorted). A folder without ``meta.json`` is still a candidate (it will be rejected). Raises
+    :class:`IngestInputError` for a root that is missing or not a folder."""
     out: list[Path] = []
     for root in roots:
         root = Path(root)
+        if not root.exists():
+            raise IngestInputError(
+                f"config key 'ingest.raw_roots': the raw-log root {root} does not exist"
+            )
         if not root.is_dir():
-            raise FileNotFoundError(f"raw-log root {root} does not exist or is not a folder")
+            raise IngestInputError(
+                f"config key 'ingest.raw_roots': the raw-log root {root} is not a folder"
+            )
         out += sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith("."))
     return out
 

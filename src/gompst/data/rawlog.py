@@ -18,20 +18,28 @@ A raw-log folder ``<lift_id>/`` holds
     ``timestamp`` [s] (same clock as the joints, not sample-aligned), ``p_kpa`` absolute [kPa], at
     ~167 Hz (Adafruit MPRLS, range 0–172.4 kPa).
 ``truth.json`` / ``truth.npz`` (virtual cell only, optional)
-    The cell's ground truth; ingestion never uses it (hardware has none), the tests do. Suggested
+    The cell's ground truth; ingestion never uses it (hardware has none), the tests do; an
+    unreadable one is ignored with a warning, it never rejects a lift. Suggested
     keys: ``truth.json``: ``failed`` (bool), ``t_fail_s`` (true separation time, log clock, or
     null); ``truth.npz``: ``timestamp`` (N,), ``qdd`` (N, 6) true joint accelerations [rad/s²],
     ``specific_force`` (N, 3) true tool specific force [m/s², tool frame], ``p_manifold_kpa`` (N,).
 
 Every problem found by :func:`read_raw_log` raises :class:`LogFormatError` naming the file, the
 field and the reason; its ``kind`` tells which family of problem it is (see :data:`ERROR_KINDS`).
+Numbers are read strictly (ASCII decimal: no ``0_5``, no non-ASCII digits, which Python and
+numpy would both accept); a UTF-8 byte-order mark is stripped; files larger than
+:data:`MAX_TABLE_BYTES` are refused before they are read. A column that appears twice in the
+header is accepted with a warning when the pipeline does not read it (a real UR RTDE recording
+repeats ``target_current_0..5``) and rejected when it does.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import logging
 import math
+import zipfile
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from datetime import datetime
@@ -74,10 +82,30 @@ ERROR_KINDS = (
     "lift_id_mismatch",
     "schema_version",
     "bad_meta",
+    "binary",
+    "too_large",
+    "no_motion",
+    "too_short",
 )
 
 #: Physical range of the absolute pressure [kPa] (MPRLS: 0–25 psi; below 1 kPa is impossible).
 PRESSURE_RANGE_KPA = (1.0, 172.4)
+#: The highest absolute pressure of a lift log is the holding vacuum (held) or the atmosphere
+#: (lost), so it is at least this [kPa] (80 % vacuum; suction-cup ejectors reach 60–85 %). A log
+#: whose maximum stays below reads like psi (atmosphere = 14.7 psi) or bar (1.0 bar).
+PRESSURE_LOG_MAX_FLOOR_KPA = 20.0
+#: Size cap of ``joints.csv``/``pressure.csv`` [bytes], checked before reading: a full 125-column
+#: RTDE recording of one lift at 500 Hz (e-series) for 60 s is ~45 MB.
+MAX_TABLE_BYTES = 128 * 1024 * 1024
+#: Size cap of ``truth.npz`` [bytes]; a larger one is ignored (it is never needed).
+MAX_TRUTH_BYTES = 256 * 1024 * 1024
+#: A lift moves the arm: some joint travels at least this far [rad] (a 0.3 m lift swings the
+#: shoulder or elbow by > 0.1 rad; encoder noise is ~1e-4 rad). Below, the robot never moved and
+#: nothing can be learned from the log (it would be labelled "held").
+MIN_JOINT_TRAVEL_RAD = 0.01
+#: The shortest joint log that can hold a lift [s]: the docs ask for ≥ 0.1 s of holding before
+#: the motion and ≥ 0.3 s after it; the motion itself takes > 0.1 s at the cell's limits.
+MIN_LOG_DURATION_S = 0.3
 
 
 class LogFormatError(ValueError):
@@ -242,7 +270,9 @@ class RawLogMeta:
 class RawLog:
     """One validated lift. ``joints``: DataFrame of :data:`JOINT_COLUMNS` (float64, strictly
     increasing ``timestamp``); ``pressure``: DataFrame of :data:`PRESSURE_COLUMNS`; ``truth`` and
-    ``truth_arrays``: the cell's ground truth when present (never used by ingestion)."""
+    ``truth_arrays``: the cell's ground truth when present (never used by ingestion);
+    ``warnings``: what was accepted but is worth knowing (a duplicated unused column, an
+    unreadable truth file), each naming the file."""
 
     path: Path
     meta: RawLogMeta
@@ -250,6 +280,7 @@ class RawLog:
     pressure: pd.DataFrame
     truth: dict[str, Any] | None = None
     truth_arrays: dict[str, np.ndarray] | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def t_joint_s(self) -> np.ndarray:
@@ -376,24 +407,42 @@ def _json_default(obj: Any) -> Any:
 # Reading and validation
 
 
-def _parse_table(path: Path, required: tuple[str, ...]) -> pd.DataFrame:
-    """Parse a space- or comma-separated text table; return the required columns as float64.
+def _read_table_text(path: Path) -> str:
+    from gompst.inputfiles import InputFileError, decode_text, read_bytes_capped
 
-    Raises :class:`LogFormatError` for a missing file or column, a malformed or truncated row, a
-    non-numeric or NaN value (naming the row, 1-based line number of the file).
-    """
-    if not path.is_file():
+    if not path.exists():
         raise LogFormatError(path, "-", "file is missing", "missing_file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise LogFormatError(path, "-", f"not UTF-8 text ({exc.reason})", "non_numeric") from None
+        data = read_bytes_capped(path, MAX_TABLE_BYTES)
+    except InputFileError as exc:
+        kind = "too_large" if "cap" in exc.reason else "missing_file"
+        raise LogFormatError(path, "-", exc.reason, kind) from None
+    try:
+        return decode_text(data, path)
+    except InputFileError as exc:
+        kind = "binary" if "binary" in exc.reason else "non_numeric"
+        raise LogFormatError(path, "-", exc.reason, kind) from None
+
+
+def _parse_table(
+    path: Path, required: tuple[str, ...], warnings: list[str] | None = None
+) -> pd.DataFrame:
+    """Parse a space- or comma-separated text table; return the required columns as float64.
+
+    Raises :class:`LogFormatError` for a missing, binary or oversized file, a missing or
+    duplicated required column, a malformed or truncated row, a value that is not an ASCII decimal
+    number or is NaN (naming the row, 1-based line number of the file). A duplicated column the
+    pipeline does not read is appended to ``warnings``.
+    """
+    from gompst.inputfiles import DECIMAL_PATTERN
+
+    text = _read_table_text(path)
     if text and not text.endswith("\n"):
         raise LogFormatError(
             path, "-", "truncated: the last line is incomplete (no final newline)", "truncated"
         )
     lines = [
-        (i + 1, line)
+        (i + 1, line.rstrip("\r"))
         for i, line in enumerate(text.split("\n")[:-1] if text else [])
         if not line.lstrip().startswith("#")
     ]
@@ -408,9 +457,20 @@ def _parse_table(path: Path, required: tuple[str, ...]) -> pd.DataFrame:
         return [f.strip() for f in line.split(",")] if comma else line.split()
 
     header = split(header_line)
-    if len(set(header)) != len(header):
-        dup = next(h for h in header if header.count(h) > 1)
-        raise LogFormatError(path, dup, "column appears twice in the header", "missing_column")
+    duplicated = sorted({h for h in header if header.count(h) > 1})
+    for name in duplicated:
+        if name in required:
+            raise LogFormatError(
+                path,
+                name,
+                "column appears twice in the header (it is read: which one holds the data?)",
+                "missing_column",
+            )
+    if duplicated and warnings is not None:
+        warnings.append(
+            f"{path}: column(s) {duplicated} appear more than once in the header; not read, "
+            "ignored"
+        )
     missing = [c for c in required if c not in header]
     if missing:
         raise LogFormatError(
@@ -434,23 +494,15 @@ def _parse_table(path: Path, required: tuple[str, ...]) -> pd.DataFrame:
                 path, "-", f"{what} at line {lineno} has {len(fields)} of {n_fields} fields", kind
             )
         cells.append([fields[j] for j in idx])
-    raw = np.array(cells, dtype=str)
-    try:
-        values = raw.astype(np.float64)
-    except ValueError:
-        values = None
-    if values is None:
-        for r, row in enumerate(cells):
-            for c, cell in enumerate(row):
-                try:
-                    float(cell)
-                except ValueError:
-                    kind = "nan" if cell == "" else "non_numeric"
-                    reason = "empty value" if cell == "" else f"non-numeric value {cell!r}"
-                    raise LogFormatError(
-                        path, required[c], f"{reason} at line {rows[r][0]}", kind
-                    ) from None
-        raise AssertionError("unreachable: a cell failed to parse but none was found")
+    # numpy's str->float (like Python's float()) takes '0_5' and non-ASCII digits: check first.
+    match = DECIMAL_PATTERN.fullmatch
+    for r, row in enumerate(cells):
+        for c, cell in enumerate(row):
+            if not match(cell):
+                kind = "nan" if cell == "" else "non_numeric"
+                reason = "empty value" if cell == "" else f"non-numeric value {cell!r}"
+                raise LogFormatError(path, required[c], f"{reason} at line {rows[r][0]}", kind)
+    values = np.array(cells, dtype=str).astype(np.float64)
     bad = ~np.isfinite(values)
     if bad.any():
         r, c = np.argwhere(bad)[0]
@@ -517,13 +569,9 @@ def read_raw_log(
     if not directory.is_dir():
         raise LogFormatError(directory, "-", "raw-log folder is missing", "missing_file")
     meta_path = directory / META_FILE
-    if not meta_path.is_file():
+    if not meta_path.exists():
         raise LogFormatError(meta_path, "-", "file is missing", "missing_file")
-    try:
-        meta_raw = json.loads(meta_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise LogFormatError(meta_path, "-", f"not valid JSON ({exc})", "bad_meta") from None
-    meta = RawLogMeta.from_dict(meta_raw, meta_path)
+    meta = RawLogMeta.from_dict(_read_meta_json(meta_path), meta_path)
     if check_folder_name and directory.name != meta.lift_id:
         raise LogFormatError(
             meta_path,
@@ -534,8 +582,9 @@ def read_raw_log(
 
     jpath = directory / JOINTS_FILE
     ppath = directory / PRESSURE_FILE
-    joints = _parse_table(jpath, JOINT_COLUMNS)
-    pressure = _parse_table(ppath, PRESSURE_COLUMNS)
+    warnings: list[str] = []
+    joints = _parse_table(jpath, JOINT_COLUMNS, warnings)
+    pressure = _parse_table(ppath, PRESSURE_COLUMNS, warnings)
     tj = joints["timestamp"].to_numpy()
     tp = pressure["timestamp"].to_numpy()
     _check_time(jpath, tj)
@@ -573,18 +622,7 @@ def read_raw_log(
             "out_of_range",
         )
 
-    p = pressure["p_kpa"].to_numpy()
-    lo, hi = PRESSURE_RANGE_KPA
-    out = (p < lo) | (p > hi)
-    if out.any():
-        i = int(np.flatnonzero(out)[0])
-        raise LogFormatError(
-            ppath,
-            "p_kpa",
-            f"{p[i]} kPa at data row {i + 1} outside the physical range [{lo}, {hi}] kPa "
-            "(absolute pressure expected, not gauge)",
-            "out_of_range",
-        )
+    _check_pressure(ppath, pressure["p_kpa"].to_numpy())
     q_min = np.asarray(limits.q_min)
     q_max = np.asarray(limits.q_max)
     qd_lim = np.asarray(limits.qd_max) * (1.0 + limits.qd_tolerance)
@@ -610,17 +648,117 @@ def read_raw_log(
                 "out_of_range",
             )
 
+    _check_motion(jpath, tj, joints)
+    truth, truth_arrays = _read_truth(directory, warnings)
+    for message in warnings:
+        log.warning("%s", message)
+    return RawLog(directory, meta, joints, pressure, truth, truth_arrays, tuple(warnings))
+
+
+def _read_meta_json(meta_path: Path) -> Any:
+    from gompst.inputfiles import InputFileError, load_json_file
+
+    try:
+        return load_json_file(meta_path)
+    except InputFileError as exc:
+        kind = "binary" if "binary" in exc.reason else "bad_meta"
+        raise LogFormatError(meta_path, exc.field, exc.reason, kind) from None
+
+
+def _pressure_unit_hint(p: np.ndarray) -> str:
+    """What a pressure trace that is not absolute kPa most likely is, for the message."""
+    if np.min(p) < 0:
+        return "negative values: a gauge reading? convert with p_abs = p_atm + p_gauge"
+    top = float(np.max(p))
+    if top <= 2.0:
+        return f"highest value {top:g}: this looks like bar (1 bar = 100 kPa)"
+    if top <= 30.0:
+        return f"highest value {top:g}: this looks like psi (14.7 psi = 101.3 kPa)"
+    if 1.0e3 <= top <= 2.0e5 and np.median(p) > 200.0:
+        return f"highest value {top:g}: this looks like Pa (1000 Pa = 1 kPa)" + (
+            " or hPa/mbar (10 hPa = 1 kPa)" if top < 2.0e3 else ""
+        )
+    if 172.4 < top < 1.0e3:
+        return f"highest value {top:g}: this looks like hPa/mbar (10 hPa = 1 kPa)"
+    return "absolute pressure in kPa expected"
+
+
+def _check_pressure(ppath: Path, p: np.ndarray) -> None:
+    """Absolute pressure in kPa: every sample in the sensor's range, and the log's highest value
+    (holding vacuum or atmosphere) not below :data:`PRESSURE_LOG_MAX_FLOOR_KPA`; otherwise the
+    message names the unit the values look like."""
+    lo, hi = PRESSURE_RANGE_KPA
+    out = (p < lo) | (p > hi)
+    if out.any():
+        i = int(np.flatnonzero(out)[0])
+        raise LogFormatError(
+            ppath,
+            "p_kpa",
+            f"{p[i]} kPa at data row {i + 1} outside the physical range [{lo}, {hi}] kPa of an "
+            f"absolute pressure ({_pressure_unit_hint(p)})",
+            "out_of_range",
+        )
+    if float(np.max(p)) < PRESSURE_LOG_MAX_FLOOR_KPA:
+        raise LogFormatError(
+            ppath,
+            "p_kpa",
+            f"the highest pressure of the log is {float(np.max(p)):g} kPa, below "
+            f"{PRESSURE_LOG_MAX_FLOOR_KPA:g} kPa: neither a holding vacuum nor the atmosphere "
+            f"in absolute kPa ({_pressure_unit_hint(p)})",
+            "out_of_range",
+        )
+
+
+def _check_motion(jpath: Path, tj: np.ndarray, joints: pd.DataFrame) -> None:
+    """A lift log lasts at least :data:`MIN_LOG_DURATION_S` and some joint travels at least
+    :data:`MIN_JOINT_TRAVEL_RAD`; otherwise it holds no lift (it would be labelled "held")."""
+    duration = float(tj[-1] - tj[0])
+    if duration < MIN_LOG_DURATION_S:
+        raise LogFormatError(
+            jpath,
+            "timestamp",
+            f"the joint log lasts {duration:.4f} s, shorter than a lift can be "
+            f"({MIN_LOG_DURATION_S} s: holding before, motion, holding after)",
+            "too_short",
+        )
+    q = joints[[f"actual_q_{i}" for i in range(N_JOINTS)]].to_numpy()
+    travel = q.max(axis=0) - q.min(axis=0)
+    if float(travel.max()) < MIN_JOINT_TRAVEL_RAD:
+        raise LogFormatError(
+            jpath,
+            "actual_q_0..5",
+            f"the robot never moves: the largest joint travel is {float(travel.max()):.2e} rad "
+            f"(< {MIN_JOINT_TRAVEL_RAD} rad); no lift to learn from",
+            "no_motion",
+        )
+
+
+def _read_truth(
+    directory: Path, warnings: list[str]
+) -> tuple[dict[str, Any] | None, dict[str, np.ndarray] | None]:
+    """The cell's ground truth if present and readable; an unreadable file is a warning (the
+    pipeline never needs it, so it cannot reject a lift)."""
+    from gompst.inputfiles import InputFileError, load_json_file, read_bytes_capped
+
     truth = None
     truth_arrays = None
-    if (directory / TRUTH_JSON).is_file():
+    tpath = directory / TRUTH_JSON
+    if tpath.exists():
         try:
-            truth = json.loads((directory / TRUTH_JSON).read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise LogFormatError(directory / TRUTH_JSON, "-", f"not valid JSON ({exc})") from None
-    if (directory / TRUTH_NPZ).is_file():
+            value = load_json_file(tpath, allow_nan=True)
+            if not isinstance(value, dict):
+                raise InputFileError(tpath, "expected a JSON object")
+            truth = value
+        except InputFileError as exc:
+            warnings.append(f"{exc} (ground truth ignored)")
+    npath = directory / TRUTH_NPZ
+    if npath.exists():
         try:
-            with np.load(directory / TRUTH_NPZ, allow_pickle=False) as npz:
+            data = read_bytes_capped(npath, MAX_TRUTH_BYTES)
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
                 truth_arrays = {k: npz[k] for k in npz.files}
-        except (ValueError, OSError) as exc:
-            raise LogFormatError(directory / TRUTH_NPZ, "-", f"unreadable ({exc})") from None
-    return RawLog(directory, meta, joints, pressure, truth, truth_arrays)
+        except InputFileError as exc:
+            warnings.append(f"{exc} (ground truth ignored)")
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            warnings.append(f"{npath}: unreadable ({type(exc).__name__}: {exc}); ignored")
+    return truth, truth_arrays
