@@ -210,7 +210,12 @@ def load_problem_or_bad_input(path: Path | str):
     try:
         return load_problem(path)
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise BadInput(f"problem file {path}: {exc}") from None
+        message = str(exc)
+        raise BadInput(
+            f"problem file {message}"
+            if message.startswith(str(path))
+            else f"problem file {path}: {message}"
+        ) from None
 
 
 # Subcommand modules, imported lazily so `gompst --help` stays fast.
