@@ -376,8 +376,8 @@ def ingest_directories(
     """Ingest every lift folder under ``roots``; one bad lift never stops the others."""
     from tqdm import tqdm
 
-    limits = limits or JointLimits.from_robot(robot)
     folders = find_lift_folders(roots)
+    limits = limits or JointLimits.from_robot(robot)
     accepted: list[IngestedLift] = []
     rejected: list[dict[str, str]] = []
     seen: dict[str, Path] = {}

@@ -103,6 +103,12 @@ def run_plan(args: argparse.Namespace) -> CommandResult:
         except ConfigError as exc:
             raise BadInput(f"--mass is required for {args.planner}: {exc}") from None
     t_step = args.t_step if args.t_step is not None else get_float(params, "planner.t_step_s")
+    period = get_float(params, "robot.control_period_s")
+    ratio = t_step / period
+    if args.t_step is not None and (round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6):
+        raise BadInput(
+            f"--t-step {t_step} s is not a whole multiple of the control period {period} s"
+        )
     robot = load_robot(params.robot, params.gripper)
     request = PlanRequest(
         problem=problem,
