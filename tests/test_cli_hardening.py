@@ -248,7 +248,7 @@ def _set(tree, path, value):
 
 
 _DELETE = object()
-GROUPS = {"plan": ("robot", "gripper", "object", "planner"), "lift": ("robot", "gripper", "cell")}
+GROUPS = {"plan": ("robot", "gripper", "object", "planner"), "lift": ("robot", "gripper", "cells")}
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -258,9 +258,10 @@ def test_params_missing_or_mistyped_key_names_file_and_key(
 ):
     rng = np.random.default_rng([22, seed, len(command)])
     raw = yaml.safe_load(PARAMS.read_text())
+    headline = raw["experiment"]["regimes"][0]  # the cell a command uses by default
     leaves = [
         (p, v) for p, v in _leaves(raw)
-        if p[0] in GROUPS[command] and v is not None
+        if p[0] in GROUPS[command] and v is not None and (p[0] != "cells" or p[1] == headline)
     ]  # fmt: skip
     path, value = leaves[int(rng.integers(len(leaves)))]
     mutation = ["delete", "retype"][seed % 2]
@@ -282,8 +283,8 @@ def test_params_missing_or_mistyped_key_names_file_and_key(
         ("robot.control_period_s", -0.008),
         ("planner.t_step_s", 0),
         ("planner.t_step_s", -1),
-        ("cell.timestep_s", 0.0),
-        ("cell.control.command_period_s", -0.008),
+        ("cells.paper.timestep_s", 0.0),
+        ("cells.paper.control.command_period_s", -0.008),
         ("robot.velocity_limit_rad_s", [3.1, 3.1, 0.0, 3.1, 3.1, 3.1]),
         ("robot.control_period_s", float("inf")),
         ("gripper.mass_kg", float("nan")),
@@ -294,7 +295,7 @@ def test_params_zero_or_negative_period_names_the_key(tmp_path, capsys, no_work,
     _set(raw, tuple(key.split(".")), value)
     file = tmp_path / "p.yaml"
     file.write_text(yaml.safe_dump(raw))
-    command = "lift" if key.startswith("cell") else "plan"
+    command = "lift" if key.startswith("cells") else "plan"
     _bad(capsys, [*_base(command, tmp_path), "--params", file], str(file), key)
 
 

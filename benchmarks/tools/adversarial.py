@@ -337,11 +337,11 @@ def corpus(rng: np.random.Generator) -> list[Case]:
         ("robot.control_period_s", -0.008),
         ("planner.t_step_s", 0.0),
         ("planner.t_step_s", -0.024),
-        ("cell.timestep_s", 0.0),
-        ("cell.control.command_period_s", 0.0),
+        ("cells.paper.timestep_s", 0.0),
+        ("cells.paper.control.command_period_s", 0.0),
     )
     for key, value in periods:
-        argv = lift if key.startswith("cell") else plan
+        argv = lift if key.startswith("cells") else plan
 
         def period(tmp, key=key, value=value, argv=argv):
             f = write_yaml(tmp / "params.yaml", set_path(params_tree(), key.split("."), value))

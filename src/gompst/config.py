@@ -220,7 +220,9 @@ def check_params(
             continue
         if group not in user:
             raise ConfigError(f"{file}: config group '{group}' is missing")
-        _check_node(user[group], ref_raw[group], group, file)
+        # a regime view's cell is the file's cells.<regime>: name the key as the file spells it
+        name = f"cells.{user['regime']}" if group == "cell" and "regime" in user else group
+        _check_node(user[group], ref_raw[group], name, file)
 
 
 def get(cfg: DictConfig, key: str, kind: type | tuple[type, ...] | None = None) -> Any:
