@@ -19,7 +19,9 @@ A problem file is YAML (schema in ``docs/problem-schema.md``)::
       density_kg_m3: 7850.0                 # the block height follows from the mass
     metadata: {}                            # optional mapping, not interpreted
 
-:func:`load_problem` validates every field and raises :class:`ProblemFileError` naming the file
+:func:`load_problem` reads the file strictly (:mod:`gompst.inputfiles`: YAML 1.2 core schema, so
+``yes``/``1:30`` are strings, not a bool and 90; duplicate keys and alias bombs refused; a size
+cap before reading), validates every field and raises :class:`ProblemFileError` naming the file
 and the field.
 """
 
@@ -53,6 +55,9 @@ __all__ = [
 ]
 
 SCHEMA_VERSION = 1
+#: Size cap of a problem file [bytes], checked before reading (the paper's are ~3 kB; metadata
+#: from a generator may be long, a megabyte is not a problem any more).
+MAX_PROBLEM_BYTES = 1024 * 1024
 _TOP_KEYS = frozenset(
     {
         "schema_version",
@@ -369,15 +374,15 @@ def problem_from_dict(
 
 def load_problem(path: Path | str, robot: RobotModel | None = None) -> Problem:
     """Read and validate a problem file; see the module text for the schema."""
+    from gompst.inputfiles import InputFileError, load_yaml_file
+
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ProblemFileError(path, "<file>", "problem file not found")
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ProblemFileError(path, "<file>", f"not valid YAML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ProblemFileError(path, "<file>", f"not UTF-8 text: {exc}") from exc
+        raw = load_yaml_file(path, MAX_PROBLEM_BYTES)
+    except InputFileError as exc:
+        raise ProblemFileError(path, "<file>", exc.reason) from None
     return problem_from_dict(raw, path, robot)
 
 

@@ -312,7 +312,8 @@ def _block_spec(request: PlanRequest, params: Any) -> BlockSpec | None:
 
 
 def build_collision(problem: Any, robot: RobotModel, block: BlockSpec | None, settings):
-    """The collision constraint of the problem's obstacles (None when there are none)."""
+    """The collision constraint of the problem's obstacles (None when there are none, or when
+    none is within reach of the arm: the collision model then has no pairs)."""
     obstacles = _problem_attr(problem, "obstacles") or []
     if not obstacles:
         return None
@@ -320,6 +321,8 @@ def build_collision(problem: Any, robot: RobotModel, block: BlockSpec | None, se
     from gompst.robot.collision import CollisionModel
 
     model = CollisionModel.build(robot, block, list(obstacles))
+    if not model.pair_names:  # every obstacle out of reach: nothing to keep a distance from
+        return None
     return CollisionConstraint(model, settings.collision_margin_m, settings.pairs_per_waypoint)
 
 
