@@ -406,3 +406,44 @@ def robot_model():
     from gompst.robot.model import load_robot_from_params
 
     return load_robot_from_params(load_params())
+
+
+def _npz(path: Path, **arrays) -> Path:
+    with path.open("wb") as fh:
+        np.savez(fh, **arrays)
+    return path
+
+
+@pytest.mark.parametrize("case", ["inf t_step", "t_step array", "metadata list", "dup metadata",
+                                  "too long", "oversized", "not a zip"])  # fmt: skip
+def test_execute_refuses_malformed_trajectory_files(tmp_path, capsys, no_work, monkeypatch, case):
+    from gompst.experiments.problems import load_problem
+    from gompst.planner import trajectory
+
+    q = np.tile(load_problem(PROBLEM).start_q, (8, 1))
+    z = np.zeros_like(q)
+    path = tmp_path / "traj.npz"
+    words = ["traj.npz"]
+    if case == "inf t_step":
+        _npz(path, t_step=np.float64(np.inf), q=q, qd=z, qdd=z)
+        words.append("t_step")
+    elif case == "t_step array":
+        _npz(path, t_step=np.array([0.024, 0.024]), q=q, qd=z, qdd=z)
+    elif case == "metadata list":
+        _npz(path, t_step=np.float64(0.024), q=q, qd=z, qdd=z, metadata=np.array("[1, 2]"))
+        words.append("metadata")
+    elif case == "dup metadata":
+        _npz(path, t_step=np.float64(0.024), q=q, qd=z, qdd=z, metadata=np.array('{"a":1,"a":2}'))
+        words.append("duplicate")
+    elif case == "too long":
+        long_q = np.tile(q[0], (3000, 1))
+        Trajectory(0.024, long_q, np.zeros_like(long_q), np.zeros_like(long_q)).save(path)
+        words.append("longer than")
+    elif case == "oversized":
+        Trajectory(0.024, q, z, z).save(path)
+        monkeypatch.setattr(trajectory, "MAX_TRAJECTORY_BYTES", 100)
+        words.append("cap")
+    else:
+        path.write_bytes(b"PK\x03\x04 not really a zip")
+    argv = ["execute", "--traj", path, "--problem", PROBLEM, "--mass", "1.3"]
+    _bad(capsys, argv, *words)

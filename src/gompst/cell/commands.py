@@ -40,6 +40,9 @@ CELL_PARAM_GROUPS = ("robot", "gripper", "object", "cell")
 #: How far the trajectory's first waypoint may be from the problem's ``start_q`` [rad]: a
 #: planned trajectory starts exactly there; 1 mrad leaves room for a rounded hand-made one.
 START_TOLERANCE_RAD = 1e-3
+#: Longest trajectory ``gompst execute`` runs [s]: every trial simulates it at the cell's 1 ms
+#: step; the paper's motions last 1–2 s, the planner's horizon ends at 6 s.
+MAX_MOTION_TIME_S = 60.0
 REGIME_HELP = "the cell's regime (conf/cell/<name>; default: the first of experiment.regimes)"
 
 
@@ -178,6 +181,11 @@ def check_trajectory_for_problem(traj, problem, robot, path: Path | str) -> None
     speed limit allows in one ``t_step`` (the tolerance of the cell's own speed check)."""
     from gompst.cell.executor import VELOCITY_TOLERANCE
 
+    if traj.motion_time_s > MAX_MOTION_TIME_S:
+        raise BadInput(
+            f"{path}: the trajectory lasts {traj.motion_time_s:.1f} s, longer than the "
+            f"{MAX_MOTION_TIME_S:g} s gompst execute runs (fields 't_step' and 'q')"
+        )
     start_error = np.abs(traj.q[0] - np.asarray(problem.start_q, dtype=float))
     j = int(np.argmax(start_error))
     if start_error[j] > START_TOLERANCE_RAD:

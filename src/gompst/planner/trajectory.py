@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import zipfile
 from dataclasses import dataclass, field
@@ -13,6 +14,8 @@ import numpy as np
 from gompst.io import atomic_path
 
 TRAJECTORY_SCHEMA_VERSION = 1
+#: Size cap of a trajectory file [bytes], checked before reading: a 6 s plan at 8 ms is ~50 kB.
+MAX_TRAJECTORY_BYTES = 64 * 1024 * 1024
 
 
 class TrajectoryFileError(ValueError):
@@ -38,8 +41,8 @@ class Trajectory:
                 raise ValueError(f"{name} must be (H+1, 6) like q {self.q.shape}, got {arr.shape}")
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name} contains NaN or inf")
-        if not (self.t_step_s > 0):
-            raise ValueError(f"t_step_s must be > 0, got {self.t_step_s}")
+        if not (np.isfinite(self.t_step_s) and self.t_step_s > 0):
+            raise ValueError(f"t_step_s must be a finite number > 0, got {self.t_step_s}")
 
     @property
     def horizon(self) -> int:
@@ -84,21 +87,40 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: Path | str) -> Trajectory:
+        from gompst.inputfiles import InputFileError, load_json_text, read_bytes_capped
+
         path = Path(path)
-        if not path.is_file():
+        if not path.exists():
             raise TrajectoryFileError(f"{path}: trajectory file not found")
         try:
-            with np.load(path, allow_pickle=False) as npz:
+            data = read_bytes_capped(path, MAX_TRAJECTORY_BYTES)
+        except InputFileError as exc:
+            raise TrajectoryFileError(str(exc)) from None
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
                 missing = [k for k in ("t_step", "q", "qd", "qdd") if k not in npz.files]
                 if missing:
                     raise TrajectoryFileError(f"{path}: missing field(s) {', '.join(missing)}")
                 arrays = {k: np.asarray(npz[k], dtype=float) for k in ("q", "qd", "qdd")}
                 t_step = float(npz["t_step"])
-                metadata = json.loads(str(npz["metadata"])) if "metadata" in npz.files else {}
+                metadata = (
+                    load_json_text(str(npz["metadata"]), f"{path}: field 'metadata'")
+                    if "metadata" in npz.files
+                    else {}
+                )
         except TrajectoryFileError:
             raise
-        except (zipfile.BadZipFile, OSError, ValueError, EOFError, json.JSONDecodeError) as exc:
+        except (
+            zipfile.BadZipFile,
+            OSError,
+            ValueError,
+            EOFError,
+            KeyError,
+            TypeError,
+        ) as exc:
             raise TrajectoryFileError(f"{path}: not a readable trajectory .npz ({exc})") from exc
+        if not isinstance(metadata, dict):
+            raise TrajectoryFileError(f"{path}: field 'metadata' must be a JSON object")
         version = metadata.pop("schema_version", TRAJECTORY_SCHEMA_VERSION)
         if version != TRAJECTORY_SCHEMA_VERSION:
             raise TrajectoryFileError(f"{path}: field 'schema_version' is {version}, expected 1")
