@@ -447,3 +447,17 @@ def test_execute_refuses_malformed_trajectory_files(tmp_path, capsys, no_work, m
         path.write_bytes(b"PK\x03\x04 not really a zip")
     argv = ["execute", "--traj", path, "--problem", PROBLEM, "--mass", "1.3"]
     _bad(capsys, argv, *words)
+
+
+@pytest.mark.parametrize("option", ["--problem", "--params"])
+def test_a_fifo_is_refused_not_read(tmp_path, capsys, no_work, option):
+    """Reading a named pipe (or /dev/stdin) would block the command forever."""
+    import os
+
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    problem = fifo if option == "--problem" else PROBLEM
+    argv = ["plan", "--problem", problem, "--planner", "jgomp", "--out", tmp_path / "o.npz"]
+    if option == "--params":
+        argv += ["--params", fifo]
+    _bad(capsys, argv, str(fifo), "not a regular file")

@@ -114,7 +114,7 @@ def load_params(path: Path | str = "params.yaml", regime: str | None = HEADLINE)
     from gompst.inputfiles import InputFileError, load_yaml_file
 
     path = Path(path)
-    if not path.is_file() and not path.is_dir():
+    if not path.exists():
         raise ConfigError(f"{path}: parameter file not found (run `dvc exp run` or compose conf/)")
     try:
         raw = load_yaml_file(path)
