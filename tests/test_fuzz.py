@@ -120,28 +120,34 @@ def mutated_text(draw, text: str, structured: bool = True):
             tree = _apply(tree, path, draw(junk_values), delete)
         json_like = text.lstrip().startswith("{")
         text = json.dumps(tree) if json_like else yaml.safe_dump(tree, sort_keys=False)
-    data = bytearray(text.encode("utf-8"))
-    if kind in ("bytes", "both") and data:
-        for _ in range(draw(st.integers(1, 3))):
-            op = draw(st.sampled_from(["truncate", "insert", "flip", "dupline", "bom", "nul"]))
-            pos = draw(st.integers(0, len(data) - 1)) if data else 0
-            if op == "truncate":
-                del data[pos:]
-            elif op == "insert":
-                data[pos:pos] = draw(st.binary(min_size=1, max_size=8))
-            elif op == "flip" and data:
-                data[pos] ^= draw(st.integers(1, 255))
-            elif op == "dupline":
-                lines = bytes(data).split(b"\n")
-                i = draw(st.integers(0, len(lines) - 1))
-                lines.insert(i, lines[i])
-                data = bytearray(b"\n".join(lines))
-            elif op == "bom":
-                data[0:0] = b"\xef\xbb\xbf"
-            elif op == "nul":
-                data[pos:pos] = b"\x00"
-            if not data:
-                break
+    data = text.encode("utf-8")
+    return draw(damaged(data)) if kind in ("bytes", "both") else data
+
+
+@st.composite
+def damaged(draw, raw: bytes):
+    """``raw`` after 1–3 byte-level edits: truncate, insert, flip, duplicate a line, a BOM, NUL."""
+    data = bytearray(raw)
+    for _ in range(draw(st.integers(1, 3))):
+        if not data:
+            break
+        op = draw(st.sampled_from(["truncate", "insert", "flip", "dupline", "bom", "nul"]))
+        pos = draw(st.integers(0, len(data) - 1))
+        if op == "truncate":
+            del data[pos:]
+        elif op == "insert":
+            data[pos:pos] = draw(st.binary(min_size=1, max_size=8))
+        elif op == "flip":
+            data[pos] ^= draw(st.integers(1, 255))
+        elif op == "dupline":
+            lines = bytes(data).split(b"\n")
+            i = draw(st.integers(0, len(lines) - 1))
+            lines.insert(i, lines[i])
+            data = bytearray(b"\n".join(lines))
+        elif op == "bom":
+            data[0:0] = b"\xef\xbb\xbf"
+        else:
+            data[pos:pos] = b"\x00"
     return bytes(data)
 
 
@@ -152,7 +158,9 @@ def _file_choice(draw, tmp: Path, name: str, base: Path, extra: dict[str, Path],
     choice = draw(st.sampled_from(["mutated", "mutated", *extra]))
     if choice == "mutated":
         path = tmp / name
-        path.write_bytes(draw(mutated_text(base.read_text())))
+        raw = base.read_bytes()
+        binary = base.suffix == ".npz"
+        path.write_bytes(draw(damaged(raw) if binary else mutated_text(raw.decode("utf-8"))))
         return str(path)
     return str(extra[choice])
 
