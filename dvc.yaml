@@ -12,6 +12,7 @@ stages:
       deps:
         - stages/cell_calibration.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/cell
         - src/gompst/robot/model.py
@@ -47,6 +48,7 @@ stages:
       deps:
         - stages/cell_targets.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/constraints/analytic.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/collision.py
@@ -89,6 +91,7 @@ stages:
       deps:
         - stages/cell_label_check.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/data/augment.py
         - src/gompst/io.py
         - src/gompst/cell
@@ -118,6 +121,7 @@ stages:
       deps:
         - stages/collect.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/data/augment.py
         - src/gompst/data/ingest.py
         - src/gompst/io.py
@@ -154,6 +158,7 @@ stages:
       deps:
         - stages/ingest.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/data/ingest.py
         - src/gompst/data/rawlog.py
@@ -179,6 +184,7 @@ stages:
       deps:
         - stages/label.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/data/rawlog.py
         - src/gompst/io.py
         - src/gompst/robot/model.py
@@ -209,6 +215,7 @@ stages:
     deps:
       - stages/train.py
       - src/gompst/config.py
+      - src/gompst/inputfiles.py
       - src/gompst/io.py
       - src/gompst/learn/mlp.py
       - src/gompst/learn/train.py
@@ -251,6 +258,7 @@ stages:
     deps:
       - stages/train.py
       - src/gompst/config.py
+      - src/gompst/inputfiles.py
       - src/gompst/io.py
       - src/gompst/learn/metrics.py
       - src/gompst/learn/mlp.py
@@ -275,6 +283,7 @@ stages:
       deps:
         - stages/analytic.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/suction.py
         - src/gompst/data/augment.py
@@ -310,6 +319,7 @@ stages:
       deps:
         - stages/compare_models.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/suction.py
         - src/gompst/io.py
@@ -353,6 +363,7 @@ stages:
     deps:
       - stages/problems.py
       - src/gompst/config.py
+      - src/gompst/inputfiles.py
       - src/gompst/io.py
       - src/gompst/robot/ik.py
       - src/gompst/problem.py
@@ -376,6 +387,7 @@ stages:
       deps:
         - stages/plan.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
@@ -412,6 +424,7 @@ stages:
       deps:
         - stages/plan.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
@@ -459,6 +472,7 @@ stages:
       deps:
         - stages/evaluate.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/data/rawlog.py
         - src/gompst/io.py
         - src/gompst/planner/__init__.py
@@ -514,6 +528,7 @@ stages:
         - src/gompst/robot/collision.py
         - src/gompst/robot/ik.py
         - src/gompst/config.py
+        - src/gompst/inputfiles.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/learned.py
         - src/gompst/constraints/suction.py

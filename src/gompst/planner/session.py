@@ -334,13 +334,16 @@ class PlanSession:
 
     def _collision_constraint(self):
         """The collision rows of the problem's obstacles, with the block of the request's mass
-        held (None when there are no obstacles)."""
+        held (None when there are no obstacles, or when none is within reach of the arm: the
+        collision model then has no pairs)."""
         problem = self.request.problem
         if not problem.obstacles:
             return None
         from gompst.constraints.collision import CollisionConstraint
 
         model = problem.collision_model(self.robot, self.request.mass_kg)
+        if not model.pair_names:  # every obstacle out of reach: nothing to keep a distance from
+            return None
         return CollisionConstraint(
             model, self.settings.collision_margin_m, self.settings.pairs_per_waypoint
         )
