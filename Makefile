@@ -9,7 +9,12 @@ export MPLBACKEND := Agg
 # DVC stages run `python ...`: it must be the project's interpreter.
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: install reproduce test lint format bench clean-venv
+# Offscreen OpenGL for rendering videos (MuJoCo with MUJOCO_GL=egl: Mesa's EGL, software
+# rasteriser on machines without a GPU). Installed with apt-get on Debian when missing; elsewhere
+# install the equivalent (or libosmesa6 and MUJOCO_GL=osmesa) by hand.
+GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
+
+.PHONY: install reproduce test lint format bench clean-venv system-packages
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,9 +23,22 @@ $(BIN)/python:
 # torch goes first and pinned: the project machines carry the CPU build of 2.13.0 on disk;
 # letting the resolver pick torch would download a CUDA build of several GB.
 $(STAMP): pyproject.toml | $(BIN)/python
+	$(MAKE) --no-print-directory system-packages
 	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --quiet -e '.[dev,media]'
 	touch $(STAMP)
+
+system-packages:
+	@missing=$$(for p in $(GL_PACKAGES); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null \
+	    | grep -q 'install ok installed' || echo $$p; done); \
+	if [ -z "$$missing" ]; then exit 0; fi; \
+	if command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
+	    echo "installing $$missing (offscreen OpenGL for videos)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	        --no-install-recommends $$missing; \
+	else \
+	    echo "warning: missing $$missing (offscreen OpenGL); videos will not render" >&2; \
+	fi
 
 install: $(STAMP)
 

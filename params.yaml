@@ -7,6 +7,7 @@ paths:
   analytic: data/{regime}/models/analytic
   plans: data/{regime}/plans
   evaluation: data/{regime}/evaluation
+  media: data/{regime}/media
   results: results/{regime}
   problems: conf/problem/files
   results_root: results
@@ -393,6 +394,20 @@ problem:
     lift_clearance_m: 0.02
     clearance_margin_m: 0.01
     via_clearance_m: 0.05
+media:
+  width: 480
+  height: 360
+  panel_height: 200
+  fps: 30
+  slow_motion: 2.0
+  exaggeration: 5.0
+  lead_s: 0.1
+  closeup: true
+  crf: 28
+  trial: 0
+  exposures: 8
+  still_scale: 2
+  max_video_bytes: 5000000
 experiment_name: paper
 experiment:
   regimes:

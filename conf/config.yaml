@@ -14,6 +14,7 @@ defaults:
   - model: mlp
   - planner: default
   - problem: paper
+  - media: default
   - experiment: paper
   - _self_
 

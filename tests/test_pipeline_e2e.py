@@ -38,6 +38,7 @@ REQUIRED_STAGES = (
     "evaluate",
     "report",
     "cell_targets",
+    "media",
 )
 COPIED = ("conf", "stages", "src", "dvc.yaml")
 TABLE1_COLUMNS = [
@@ -101,9 +102,10 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     dvc = [sys.executable, "-m", "dvc"]
     _run(["git", "init", "-q"], work, env, 60)
     _run([*dvc, "init", "-q"], work, env, 120)
-    # `repro report` runs the chain that the report needs (collect ... report), not side stages
-    # such as the cell calibration figures. Stage times are printed (pytest -s shows them).
-    times = timed_repro(["report", "cell_targets"], cwd=work, env=env, echo=False)
+    # `repro report cell_targets media` runs the chain that the report, the cell targets and the
+    # media need (collect ... report, media), not side stages such as the cell calibration
+    # figures. Stage times are printed (pytest -s shows them).
+    times = timed_repro(["report", "cell_targets", "media"], cwd=work, env=env, echo=False)
     print(f"\ntiny dvc repro: {times['total_s']:.1f} s")
     for s in times["stages"]:
         print(f"  {s['stage']:<24} {s['wall_time_s']} s")
@@ -114,7 +116,7 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     assert set(REQUIRED_STAGES) <= ran, (
         f"stages missing from dvc.lock: {set(REQUIRED_STAGES) - ran}"
     )
-    status = _run([*dvc, "status", "--json", "report", "cell_targets"], work, env, 120)
+    status = _run([*dvc, "status", "--json", "report", "cell_targets", "media"], work, env, 120)
     assert json.loads(status or "{}") == {}, f"pipeline not up to date after repro: {status}"
     params = yaml.safe_load((work / "params.yaml").read_text())
     regimes = params["experiment"]["regimes"]
@@ -122,6 +124,7 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     assert {name.split("@")[1].split("-")[0] for name in lock if "@" in name} == set(regimes)
     for regime in regimes:
         _check_regime_outputs(work, regime, params)
+    _check_media(work, params)
 
 
 def _check_regime_outputs(work: Path, regime: str, params: dict) -> None:
@@ -179,6 +182,33 @@ def _check_regime_outputs(work: Path, regime: str, params: dict) -> None:
         data = (results / name).read_bytes()
         assert data[:8] == PNG_MAGIC, name
         assert len(data) < 300_000, name
+
+
+def _check_media(work: Path, params: dict) -> None:
+    """The media stage (headline regime): the video decodes with the frames it reported, the
+    stills are small PNGs, each rendered trial is the evaluated one."""
+    import imageio.v2 as imageio
+
+    headline = params["experiment"]["regimes"][0]
+    media_results = work / "results" / headline / "media"
+    media = json.loads((media_results / "media.json").read_text())
+    video = work / "data" / headline / "media" / "example.mp4"
+    with imageio.get_reader(video, "ffmpeg") as reader:
+        assert reader.count_frames() == media["video"]["frames"]
+    assert video.stat().st_size <= params["media"]["max_video_bytes"]
+    for name in ("still_jgomp.png", "still_gompst_headline.png"):
+        data = (media_results / name).read_bytes()
+        assert data[:8] == PNG_MAGIC, name
+        assert len(data) < 300_000, name
+    example_mass = params["experiment"]["example"]["mass_kg"]
+    trial_rows = pd.read_csv(work / "data" / headline / "evaluation" / "trials.csv")
+    for run in media["runs"]:
+        row = trial_rows[
+            (trial_rows["plan_id"] == run["plan_id"])
+            & (trial_rows["trial"] == run["trial"])
+            & ((trial_rows["mass_kg"] - example_mass).abs() < 1e-9)
+        ]
+        assert row["outcome"].tolist() == [run["outcome"]], run
 
 
 def _md5(path: Path) -> str:

@@ -58,3 +58,14 @@ collect:
   n_a: 6
   n_j: 6
   passes: 1
+
+# Media at CI scale: small panels, few frames (the stage must stay a few seconds).
+media:
+  width: 160
+  height: 120
+  panel_height: 96
+  fps: 10
+  slow_motion: 1.0
+  closeup: false
+  exposures: 4
+  still_scale: 1

@@ -10,6 +10,7 @@ models: data/{regime}/models
 analytic: data/{regime}/models/analytic
 plans: data/{regime}/plans
 evaluation: data/{regime}/evaluation
+media: data/{regime}/media
 results: results/{regime}
 # shared by every regime
 problems: conf/problem/files

@@ -83,6 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from gompst.cell.gl import prefer_headless_gl
+
+    prefer_headless_gl()  # before anything imports mujoco: `--video` renders offscreen
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(

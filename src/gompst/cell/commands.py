@@ -10,6 +10,10 @@ trajectory N times with per-trial randomisation; last stdout line: ``trials``, `
 ``collisions``, ``drops``, ``torque_saturations``, ``motion_time_s`` and ``outcomes`` (one
 object per trial). Exit 2 on bad input (mass or angle out of range, missing or malformed file,
 trajectory outside the joint limits).
+
+Both take ``--video OUT.mp4`` (options in :mod:`gompst.cell.video_commands`): the run (for
+``execute``, trial ``--video-trial``) is rendered; the payload gains ``video``. Exit 2, with
+the message, when no offscreen OpenGL backend is available (``MUJOCO_GL``).
 """
 
 from __future__ import annotations
@@ -17,6 +21,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from gompst.cell.video_commands import (
+    add_video_arguments,
+    render_execute_video,
+    render_lift_video,
+)
 from gompst.cli import (
     EXIT_OK,
     BadInput,
@@ -43,6 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--log-dir", type=Path, default=None, help="write the raw log under DIR")
     p.add_argument("--params", type=Path, default=None, help="params.yaml (default: the repo's)")
     p.add_argument("--regime", default=None, help=REGIME_HELP)
+    add_video_arguments(p)
     p.set_defaults(handler=run_lift_command)
 
     e = subparsers.add_parser(
@@ -57,6 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--seed", type=int, default=0, help="base seed")
     e.add_argument("--params", type=Path, default=None, help="params.yaml (default: the repo's)")
     e.add_argument("--regime", default=None, help=REGIME_HELP)
+    add_video_arguments(e, execute=True)
     e.set_defaults(handler=run_execute)
 
 
@@ -90,6 +101,8 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
         raise BadInput(str(exc)) from None
     except OSError as exc:
         raise BadInput(f"--log-dir {args.log_dir}: {exc}") from None
+    if args.video is not None:
+        video = render_lift_video(args, runner, request, result)
     payload = {
         "failed": result.failed,
         "t_fail_s": result.t_fail_s,
@@ -99,6 +112,8 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
         "saturated_steps": result.saturated_steps,
         "log_dir": None if result.log_dir is None else str(result.log_dir),
     }
+    if args.video is not None:
+        payload["video"] = video
     return CommandResult(payload, EXIT_OK)
 
 
@@ -134,4 +149,8 @@ def run_execute(args: argparse.Namespace) -> CommandResult:
         "motion_time_s": round(traj.motion_time_s, 4),
         "outcomes": outcomes,
     }
+    if args.video is not None:
+        payload["video"] = render_execute_video(
+            args, traj, _robot(params), params, problem, results
+        )
     return CommandResult(payload, EXIT_OK)

@@ -21,7 +21,7 @@ import numpy as np
 from gompst.cell.lift import CellInputError
 from gompst.cell.params import CellParams
 from gompst.cell.scene import CellScene, build_scene
-from gompst.cell.simulate import RunRecord, Setpoints, simulate
+from gompst.cell.simulate import RunRecord, Setpoints, StepObserver, simulate
 from gompst.robot.model import BlockSpec, RobotModel
 
 DEFAULT_HOLD_S = 0.5
@@ -163,8 +163,17 @@ class Executor:
         return self._scenes[key]
 
     def run_trial(
-        self, traj: Any, mass_kg: float, trial: int, seed: int, keep_record: bool = False
+        self,
+        traj: Any,
+        mass_kg: float,
+        trial: int,
+        seed: int,
+        keep_record: bool = False,
+        observer: StepObserver | None = None,
     ) -> tuple[TrialResult, RunRecord | None]:
+        """Trial ``trial`` of ``traj`` (generator ``[seed, trial]``). ``keep_record`` runs the
+        whole hold after a drop and returns the record; ``observer`` is passed to
+        :func:`simulate` (it sees every physics step and cannot change the run)."""
         rng = np.random.default_rng([int(seed), int(trial)])
         physics = self.cell.sample_trial(rng)
         setpoints = resample(traj, self.cell.command_period_s)
@@ -175,6 +184,7 @@ class Executor:
             rng,
             hold_after_s=self.hold_s,
             stop_after_failure_s=None if keep_record else 0.05,
+            observer=observer,
         )
         t0 = record.motion_start_s
         t_fail = None if record.t_separation_s is None else record.t_separation_s - t0

@@ -24,7 +24,7 @@ from scipy.interpolate import CubicSpline
 
 from gompst.cell.params import CellParams, TrialPhysics
 from gompst.cell.scene import CellScene, build_scene
-from gompst.cell.simulate import RunRecord, Setpoints, simulate
+from gompst.cell.simulate import RunRecord, Setpoints, StepObserver, simulate
 from gompst.robot.model import BlockSpec, RobotModel
 
 log = logging.getLogger(__name__)
@@ -245,6 +245,7 @@ class LiftRunner:
         keep_record: bool = False,
         *,
         physics: TrialPhysics | None = None,
+        observer: StepObserver | None = None,
     ) -> LiftResult:
         """Execute one lift; write its raw log to ``log_dir / request.lift_id`` when given.
 
@@ -259,13 +260,16 @@ class LiftRunner:
                 given no draw precedes the noise, so the readings differ from those of the
                 drawn trial of that seed). A log of such a run records the given physics in
                 ``truth.json`` (``trial_physics``, SI units): its seed no longer reproduces it.
+            observer: passed to :func:`simulate` (sees every physics step, read-only).
         """
         request.validate()
         rng = np.random.default_rng(request.seed)
         trial = self.cell.sample_trial(rng) if physics is None else physics
         sp = self.setpoints(request)
         scene = self.scene(request.mass_kg)
-        record = simulate(scene, trial, sp, rng, hold_after_s=self.cell.lift.hold_s)
+        record = simulate(
+            scene, trial, sp, rng, hold_after_s=self.cell.lift.hold_s, observer=observer
+        )
         i0 = int(np.searchsorted(record.joint_t, record.motion_start_s - 1e-9))
         peak = float(np.max(np.linalg.norm(record.specific_force_tool[i0:], axis=1)))
         out_dir = None

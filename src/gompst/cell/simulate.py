@@ -88,6 +88,9 @@ class RunRecord:
         return self.t_separation_s is not None
 
 
+# Called every physics step with (t, data, suction state); read-only (see :func:`simulate`).
+StepObserver = Callable[[float, mujoco.MjData, SuctionState], None]
+
 HOLD_FRACTION = 0.05  # a cup with less than 5 % of its static vacuum no longer holds
 
 
@@ -122,6 +125,7 @@ def simulate(
     hold_after_s: float = 0.0,
     external_force: Callable[[float], np.ndarray] | None = None,
     stop_after_failure_s: float | None = None,
+    observer: StepObserver | None = None,
 ) -> RunRecord:
     """Run the cell: ``settle_s`` at ``setpoints.q[0]``, the setpoints, then ``hold_after_s``.
 
@@ -134,6 +138,9 @@ def simulate(
         external_force: optional ``f(t) -> (3,)`` extra world force (N) on the block centroid
             (pull tests).
         stop_after_failure_s: end the run this long after the drop (None: run to the end).
+        observer: optional ``f(t, data, state)`` called every physics step once the step's
+            suction forces and pneumatics are computed (rendering records poses with it); it must
+            only read ``data`` and ``state``.
     """
     m = scene.model
     dt = float(m.opt.timestep)
@@ -305,6 +312,8 @@ def simulate(
             t_lost = None
         elif t_lost is None:
             t_lost = t
+        if observer is not None:
+            observer(t, d, state)
         if t_drop is None and s > physics.separation_m:
             t_drop = t
             t_sep = t if t_lost is None else t_lost
