@@ -518,47 +518,48 @@ stages:
           cache: false
       - ${paths.results_root}/regime_map.png:
           cache: false
-  # --- media: the example problem seen, headline regime (video + multi-exposure stills) ------
+  # --- media: the example problem seen, per regime (video + multi-exposure stills) -----------
   media:
-    cmd: python stages/media.py
-    deps:
-      - stages/media.py
-      - src/gompst/experiments/media.py
-      - src/gompst/experiments/cases.py
-      - src/gompst/experiments/problems.py
-      - src/gompst/cell
-      - src/gompst/constraints/learned.py
-      - src/gompst/learn
-      - src/gompst/robot
-      - ${paths.problems}
-      - data/${experiment.regimes[0]}/plans/table
-      - data/${experiment.regimes[0]}/plans/table.csv
-      - data/${experiment.regimes[0]}/evaluation/trials.csv
-      - data/${experiment.regimes[0]}/models
-    params:
-      - media
-      - experiment.regimes
-      - experiment.example
-      - experiment.seed
-      - planner.h
-      - planner.d_safe
-      - cells.${experiment.regimes[0]}
-      - robot
-      - gripper
-      - object
-      - paths.problems
-      - paths.plans
-      - paths.evaluation
-      - paths.models
-      - paths.analytic
-      - paths.media
-      - paths.results
-    outs:
-      - data/${experiment.regimes[0]}/media/example.mp4
-      - results/${experiment.regimes[0]}/media/still_jgomp.png:
-          cache: false
-      - results/${experiment.regimes[0]}/media/still_gompst_headline.png:
-          cache: false
-    metrics:
-      - results/${experiment.regimes[0]}/media/media.json:
-          cache: false
+    foreach: ${experiment.regimes}
+    do:
+      cmd: python stages/media.py --regime ${item}
+      deps:
+        - stages/media.py
+        - src/gompst/experiments/media.py
+        - src/gompst/experiments/cases.py
+        - src/gompst/experiments/problems.py
+        - src/gompst/cell
+        - src/gompst/constraints/learned.py
+        - src/gompst/learn
+        - src/gompst/robot
+        - ${paths.problems}
+        - data/${item}/plans/table
+        - data/${item}/plans/table.csv
+        - data/${item}/evaluation/trials.csv
+        - data/${item}/models
+      params:
+        - media
+        - experiment.example
+        - experiment.seed
+        - planner.h
+        - planner.d_safe
+        - cells.${item}
+        - robot
+        - gripper
+        - object
+        - paths.problems
+        - paths.plans
+        - paths.evaluation
+        - paths.models
+        - paths.analytic
+        - paths.media
+        - paths.results
+      outs:
+        - data/${item}/media/example.mp4
+        - results/${item}/media/still_jgomp.png:
+            cache: false
+        - results/${item}/media/still_gompst_headline.png:
+            cache: false
+      metrics:
+        - results/${item}/media/media.json:
+            cache: false

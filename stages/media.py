@@ -2,7 +2,7 @@
 
     python stages/media.py
 
-Renders the headline regime (the first of ``experiment.regimes``; ``--regime`` another).
+Renders one regime (``--regime``; default the headline, the first of ``experiment.regimes``).
 Reads params.yaml (media, experiment.example, experiment.seed, planner.h/d_safe, the regime's
 cell, robot, gripper, object, paths), ``{paths.plans}/table.csv`` + the example trajectories,
 ``{paths.evaluation}/trials.csv`` (the rendered trials must match it) and the headline learned

@@ -124,7 +124,7 @@ def test_tiny_pipeline_runs_end_to_end(tmp_path: Path):
     assert {name.split("@")[1].split("-")[0] for name in lock if "@" in name} == set(regimes)
     for regime in regimes:
         _check_regime_outputs(work, regime, params)
-    _check_media(work, params)
+        _check_media(work, regime, params)
 
 
 def _check_regime_outputs(work: Path, regime: str, params: dict) -> None:
@@ -184,15 +184,14 @@ def _check_regime_outputs(work: Path, regime: str, params: dict) -> None:
         assert len(data) < 300_000, name
 
 
-def _check_media(work: Path, params: dict) -> None:
-    """The media stage (headline regime): the video decodes with the frames it reported, the
-    stills are small PNGs, each rendered trial is the evaluated one."""
+def _check_media(work: Path, regime: str, params: dict) -> None:
+    """One regime's media stage: the video decodes with the frames it reported, the stills are
+    small PNGs, each rendered trial is the evaluated one."""
     import imageio.v2 as imageio
 
-    headline = params["experiment"]["regimes"][0]
-    media_results = work / "results" / headline / "media"
+    media_results = work / "results" / regime / "media"
     media = json.loads((media_results / "media.json").read_text())
-    video = work / "data" / headline / "media" / "example.mp4"
+    video = work / "data" / regime / "media" / "example.mp4"
     with imageio.get_reader(video, "ffmpeg") as reader:
         assert reader.count_frames() == media["video"]["frames"]
     assert video.stat().st_size <= params["media"]["max_video_bytes"]
@@ -201,7 +200,7 @@ def _check_media(work: Path, params: dict) -> None:
         assert data[:8] == PNG_MAGIC, name
         assert len(data) < 300_000, name
     example_mass = params["experiment"]["example"]["mass_kg"]
-    trial_rows = pd.read_csv(work / "data" / headline / "evaluation" / "trials.csv")
+    trial_rows = pd.read_csv(work / "data" / regime / "evaluation" / "trials.csv")
     for run in media["runs"]:
         row = trial_rows[
             (trial_rows["plan_id"] == run["plan_id"])
