@@ -10,9 +10,10 @@ cup from its base on the plate to its lip, the lip following the suction model's
 so lip compression and shear show. They are sub-millimetre to ~1.5 mm, so the lip deflection
 is drawn ``exaggeration`` times its size: the block is drawn moved by ``(exaggeration − 1)``
 times the mean lip deflection of the cups still on its face (weighted by their share, so the
-extra offset fades as cups let go) and each lip ends on the block as drawn. A cup's colour goes
-from blue (its static vacuum) to red (at atmosphere). Everything else is drawn where the physics
-has it.
+extra offset fades as cups let go) and each lip ends on the block as drawn; a lip counts as on
+the face while compressed with its contact point within a cup radius of its rest position. A
+cup's colour goes from blue (its static vacuum) to red (at atmosphere). Everything else is
+drawn where the physics has it.
 
 GL. MuJoCo's offscreen context comes from ``MUJOCO_GL``, fixed when ``mujoco`` is imported (see
 :mod:`gompst.cell.gl`); when no context can be made, :class:`GLUnavailable` says so and names
@@ -153,9 +154,12 @@ def drawn_pose(
         raise ValueError(f"exaggeration must be >= 1, got {exaggeration}")
     rot, pos = motion.tool_rot[k], motion.tool_pos[k]
     anchors = scene.cup_positions_tool  # (4, 3) undeformed lip centres, tool frame
-    touching = motion.touching[k]
     contact = motion.contact_w[k]
     deflection = (contact - pos) @ rot - anchors  # (4, 3) tool frame
+    # drawn on the face: compressed, and its contact point within a cup radius of the anchor
+    # (after a drop the block's material points can come back to the lip plane far away)
+    radius = float(scene.model.geom_size[cup_geom_ids(scene)[0], 0])
+    touching = motion.touching[k] & (np.linalg.norm(deflection[:, :2], axis=1) <= radius)
     share = touching.mean()
     extra_tool = np.zeros(3)
     if share > 0:

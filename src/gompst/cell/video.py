@@ -109,10 +109,11 @@ class Trace:
 class Footage:
     """One recorded run, ready to draw.
 
-    ``motion`` on the run clock; ``motion_start_s`` its motion start; ``t_fail_s`` the true
-    separation from the motion start (None: held); ``end_s`` the last simulated instant from the
-    motion start; ``pressure_kpa`` the sensor's readings (absolute kPa); ``g_theta`` the learned
-    model along the commanded motion (or None) with ``d_safe`` its threshold (or None).
+    ``motion`` on the run clock; ``motion_start_s`` its motion start. From the motion start:
+    ``t_fail_s`` the true separation (None: held), ``end_s`` the last simulated instant,
+    ``motion_end_s`` the end of the commanded motion. ``pressure_kpa``: the sensor's readings
+    (absolute kPa); ``g_theta``: the learned model along the commanded motion (or None) with
+    ``d_safe`` its threshold (or None).
     """
 
     label: str
@@ -122,6 +123,7 @@ class Footage:
     motion_start_s: float
     t_fail_s: float | None
     end_s: float
+    motion_end_s: float
     pressure_kpa: Trace
     p_atm_pa: float
     p_cup_static_pa: float
@@ -179,6 +181,7 @@ def footage_from_record(
         motion_start_s=t0,
         t_fail_s=None if t_sep is None else float(t_sep) - t0,
         end_s=float(record.truth_t[-1]) - t0,
+        motion_end_s=float(record.motion_end_s) - t0,
         pressure_kpa=Trace(record.pressure_t - t0, record.pressure_pa / 1e3),
         p_atm_pa=p_atm_pa,
         p_cup_static_pa=float(record.extras["p_cup_static_pa"]),
@@ -558,14 +561,11 @@ def render_video(
 
 
 def exposure_times(footage: Footage, exposures: int) -> tuple[list[float], int | None]:
-    """``exposures`` evenly spaced instants from the motion start to the end of the motion or,
-    after a drop, to its confirmation; the separation instant is added (and its index returned)
-    when the run dropped."""
+    """``exposures`` evenly spaced instants over the commanded motion (start to end); when the
+    block separated, the separation instant is added and its index returned."""
     if exposures < 2:
         raise MediaInputError(f"a multi-exposure still needs >= 2 exposures, got {exposures}")
-    end = footage.end_s
-    if footage.t_fail_s is not None:
-        end = min(end, footage.t_fail_s + 0.15)
+    end = min(footage.motion_end_s, footage.end_s)
     times = [float(t) for t in np.linspace(0.0, end, exposures)]
     if footage.t_fail_s is None:
         return times, None
