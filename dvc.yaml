@@ -620,3 +620,57 @@ stages:
           cache: false
       - ${paths.results_root}/regime_map.png:
           cache: false
+  # --- media: the example problem seen, per regime (video + multi-exposure stills) -----------
+  media:
+    foreach: ${experiment.regimes}
+    do:
+      cmd: python stages/media.py --regime ${item}
+      deps:
+        - stages/media.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
+        - src/gompst/gl.py
+        - src/gompst/problem.py
+        - src/gompst/experiments/media.py
+        - src/gompst/experiments/cases.py
+        - src/gompst/cell
+        - src/gompst/data/rawlog.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/constraints/learned.py
+        - src/gompst/planner/__init__.py
+        - src/gompst/planner/trajectory.py
+        - src/gompst/learn
+        - src/gompst/robot
+        - ${paths.problems}
+        - data/${item}/plans/table
+        - data/${item}/plans/table.csv
+        - data/${item}/evaluation/trials.csv
+        - data/${item}/models
+      params:
+        - media
+        - experiment.example
+        - experiment.seed
+        - planner.h
+        - planner.d_safe
+        - cells.${item}
+        - robot
+        - gripper
+        - object
+        - paths.problems
+        - paths.plans
+        - paths.evaluation
+        - paths.models
+        - paths.analytic
+        - paths.media
+        - paths.results
+      outs:
+        - data/${item}/media/example.mp4
+        - results/${item}/media/still_jgomp.png:
+            cache: false
+        - results/${item}/media/still_gompst_headline.png:
+            cache: false
+      metrics:
+        - results/${item}/media/media.json:
+            cache: false

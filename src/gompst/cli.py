@@ -42,6 +42,12 @@ OPTION_RANGES: dict[str, tuple[float, float, bool, bool, str]] = {
     "t_step": (0.0, 1.0, True, False, " s"),
     "seed": (0, 2**63 - 1, False, False, ""),
     "trials": (1, 100, False, False, ""),
+    # --video options (gompst.cell.video_commands)
+    "fps": (1.0, 240.0, False, False, " frames/s"),
+    "slow_motion": (1.0, 100.0, False, False, ""),
+    "exaggeration": (1.0, 100.0, False, False, ""),
+    "frame_px": (64, 4096, False, False, " px"),
+    "video_trial": (0, 99, False, False, ""),
 }
 _INTEGER = re.compile(r"[+-]?[0-9]+")
 
@@ -240,6 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from gompst.gl import prefer_headless_gl
+
+    prefer_headless_gl()  # before anything imports mujoco: `--video` renders offscreen
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

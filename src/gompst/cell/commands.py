@@ -12,6 +12,10 @@ object per trial). Exit 2 on bad input (mass or angle out of range, missing or m
 trajectory outside the joint limits, a trajectory that does not start at the problem's start, a
 ``t_step`` that is not a multiple of the control period, a step faster than the joint speed
 limits allow). ``--trials`` is at most 100 (each trial is a full simulation).
+
+Both take ``--video OUT.mp4`` (options in :mod:`gompst.cell.video_commands`): the run (for
+``execute``, trial ``--video-trial``) is rendered; the payload gains ``video``. Exit 2, with
+the message, when no offscreen OpenGL backend is available (``MUJOCO_GL``).
 """
 
 from __future__ import annotations
@@ -21,6 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from gompst.cell.video_commands import (
+    add_video_arguments,
+    check_video_arguments,
+    render_execute_video,
+    render_lift_video,
+)
 from gompst.cli import (
     EXIT_OK,
     BadInput,
@@ -71,6 +81,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--params", type=path_option, default=None, help="params.yaml (default: the repo's)"
     )
     p.add_argument("--regime", default=None, help=REGIME_HELP)
+    add_video_arguments(p)
     p.set_defaults(handler=run_lift_command)
 
     e = subparsers.add_parser(
@@ -91,6 +102,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--params", type=path_option, default=None, help="params.yaml (default: the repo's)"
     )
     e.add_argument("--regime", default=None, help=REGIME_HELP)
+    add_video_arguments(e, execute=True)
     e.set_defaults(handler=run_execute)
 
 
@@ -110,6 +122,7 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
 
     if args.log_dir is not None:
         check_output_dir(args.log_dir, "--log-dir")
+    check_video_arguments(args)
     params = load_params_or_bad_input(args.params, CELL_PARAM_GROUPS, args.regime)
     request = LiftRequest(
         mass_kg=args.mass,
@@ -126,6 +139,8 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
         raise BadInput(str(exc)) from None
     except OSError as exc:
         raise BadInput(f"--log-dir {args.log_dir}: {exc}") from None
+    if args.video is not None:
+        video = render_lift_video(args, runner, request, result)
     payload = {
         "failed": result.failed,
         "t_fail_s": result.t_fail_s,
@@ -135,6 +150,8 @@ def run_lift_command(args: argparse.Namespace) -> CommandResult:
         "saturated_steps": result.saturated_steps,
         "log_dir": None if result.log_dir is None else str(result.log_dir),
     }
+    if args.video is not None:
+        payload["video"] = video
     return CommandResult(payload, EXIT_OK)
 
 
@@ -144,6 +161,7 @@ def run_execute(args: argparse.Namespace) -> CommandResult:
     from gompst.config import ConfigError
     from gompst.planner.trajectory import Trajectory, TrajectoryFileError
 
+    check_video_arguments(args, args.trials)
     params = load_params_or_bad_input(args.params, CELL_PARAM_GROUPS, args.regime)
     problem = load_problem_or_bad_input(args.problem)
     try:
@@ -170,6 +188,8 @@ def run_execute(args: argparse.Namespace) -> CommandResult:
         "motion_time_s": round(traj.motion_time_s, 4),
         "outcomes": outcomes,
     }
+    if args.video is not None:
+        payload["video"] = render_execute_video(args, traj, robot, params, problem, results)
     return CommandResult(payload, EXIT_OK)
 
 
