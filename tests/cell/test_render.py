@@ -13,7 +13,6 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 import pytest
-from gompst.experiments.problems import load_problem
 
 from gompst.cell.executor import Executor
 from gompst.cell.render import MotionRecorder, SceneRenderer, drawn_pose, fit_camera
@@ -30,6 +29,7 @@ from gompst.cell.video import (
 from gompst.config import REPO_ROOT
 from gompst.gl import choose_backend
 from gompst.planner.trajectory import Trajectory
+from gompst.problem import load_problem
 
 PROBLEM = REPO_ROOT / "conf" / "problem" / "files" / "transport_0.8m.yaml"
 TINY = VideoSettings(width=96, height=64, panel_height=64, fps=20.0, slow_motion=1.0, crf=35)
