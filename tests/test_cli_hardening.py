@@ -229,6 +229,34 @@ def test_lift_log_dir_checked_before_the_lift(tmp_path, capsys, no_work, case):
     _bad(capsys, [*_base("lift", tmp_path), "--log-dir", log_dir], "--log-dir")
 
 
+# ------------------------------------------------------------------------- --video options
+VIDEO_CASES = {
+    "still without video": (["--still", "s.png"], "--still applies only with --video"),
+    "not mp4": (["--video", "v.avi"], "must end in .mp4"),
+    "missing folder": (["--video", "no/such/v.mp4"], "does not exist"),
+    "still not png": (["--video", "v.mp4", "--still", "s.jpg"], "must end in .png"),
+    "odd fps": (["--video", "v.mp4", "--fps", "0.5"], "--fps"),
+    "tiny frame": (["--video", "v.mp4", "--width", "8"], "--width"),
+    "slow motion nan": (["--video", "v.mp4", "--slow-motion", "nan"], "--slow-motion"),
+}
+
+
+@pytest.mark.parametrize("command", ["lift", "execute"])
+@pytest.mark.parametrize("case", sorted(VIDEO_CASES))
+def test_video_options_checked_before_the_work(
+    tmp_path, capsys, no_work, traj_file, monkeypatch, command, case
+):
+    monkeypatch.chdir(tmp_path)
+    extra, words = VIDEO_CASES[case]
+    _bad(capsys, [*_base(command, tmp_path, traj_file), *extra], words)
+
+
+def test_video_trial_beyond_the_trials_is_an_error(tmp_path, capsys, no_work, traj_file):
+    argv = [*_base("execute", tmp_path, traj_file), "--trials", "2", "--video-trial", "2"]
+    _bad(capsys, [*argv, "--video", str(tmp_path / "v.mp4")], "--video-trial must be in [0, 1]")
+    _bad(capsys, [*argv[:-2], "--d-safe", "0.2"], "--d-safe applies only with --video")
+
+
 # ------------------------------------------------------------------------------ --params files
 def _leaves(tree, prefix=()):
     if isinstance(tree, dict):
