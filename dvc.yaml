@@ -11,6 +11,9 @@ stages:
       cmd: python stages/cell_calibration.py --regime ${item}
       deps:
         - stages/cell_calibration.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
         - src/gompst/cell
         - src/gompst/robot/model.py
         - src/gompst/robot/ik.py
@@ -44,9 +47,21 @@ stages:
       cmd: python stages/cell_targets.py --regime ${item}
       deps:
         - stages/cell_targets.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/constraints/analytic.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/collision.py
+        - src/gompst/constraints/learned.py
+        - src/gompst/constraints/multimodal_model.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/learn/mlp.py
+        - src/gompst/learn/modelfile.py
         - src/gompst/experiments/cell_targets.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/cell
         - src/gompst/planner
         - src/gompst/robot
@@ -75,6 +90,10 @@ stages:
       cmd: python stages/cell_label_check.py --regime ${item}
       deps:
         - stages/cell_label_check.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/data/augment.py
+        - src/gompst/io.py
         - src/gompst/cell
         - src/gompst/robot/model.py
         - src/gompst/robot/ik.py
@@ -101,6 +120,11 @@ stages:
       cmd: python stages/collect.py --regime ${item}
       deps:
         - stages/collect.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/data/augment.py
+        - src/gompst/data/ingest.py
+        - src/gompst/io.py
         - src/gompst/data/collect.py
         - src/gompst/data/rawlog.py
         - src/gompst/data/label.py
@@ -133,6 +157,9 @@ stages:
       cmd: python stages/ingest.py --regime ${item}
       deps:
         - stages/ingest.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
         - src/gompst/data/ingest.py
         - src/gompst/data/rawlog.py
         - src/gompst/robot/specific_force.py
@@ -156,6 +183,12 @@ stages:
       cmd: python stages/label.py --regime ${item}
       deps:
         - stages/label.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/robot/model.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/data/label.py
         - src/gompst/data/augment.py
         - src/gompst/data/ingest.py
@@ -181,6 +214,9 @@ stages:
     cmd: python stages/train.py --regime ${item.regime} train --h ${item.h} --arch ${item.arch}
     deps:
       - stages/train.py
+      - src/gompst/config.py
+      - src/gompst/inputfiles.py
+      - src/gompst/io.py
       - src/gompst/learn/mlp.py
       - src/gompst/learn/train.py
       - src/gompst/learn/modelfile.py
@@ -221,6 +257,12 @@ stages:
     cmd: python stages/train.py --regime ${item.regime} select --h ${item.h}
     deps:
       - stages/train.py
+      - src/gompst/config.py
+      - src/gompst/inputfiles.py
+      - src/gompst/io.py
+      - src/gompst/learn/metrics.py
+      - src/gompst/learn/mlp.py
+      - src/gompst/learn/train.py
       - src/gompst/learn/modelfile.py
       - data/${item.regime}/models/sweep/h${item.h}
     params:
@@ -240,6 +282,15 @@ stages:
       cmd: python stages/analytic.py --regime ${item}
       deps:
         - stages/analytic.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/data/augment.py
+        - src/gompst/data/ingest.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/constraints/multimodal_model.py
         - src/gompst/constraints/analytic.py
         - src/gompst/robot/model.py
@@ -267,6 +318,13 @@ stages:
       cmd: python stages/compare_models.py --regime ${item}
       deps:
         - stages/compare_models.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/io.py
+        - src/gompst/robot/model.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/constraints/analytic.py
         - src/gompst/constraints/multimodal_model.py
         - src/gompst/learn
@@ -304,7 +362,11 @@ stages:
     cmd: python stages/problems.py
     deps:
       - stages/problems.py
-      - src/gompst/experiments/problems.py
+      - src/gompst/config.py
+      - src/gompst/inputfiles.py
+      - src/gompst/io.py
+      - src/gompst/robot/ik.py
+      - src/gompst/problem.py
       - src/gompst/robot/model.py
       - src/gompst/robot/collision.py
       - ${paths.problems}
@@ -324,10 +386,13 @@ stages:
       cmd: python stages/plan.py --regime ${item} --kind table
       deps:
         - stages/plan.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/planner
         - src/gompst/constraints
         - src/gompst/robot
@@ -358,10 +423,13 @@ stages:
       cmd: python stages/plan.py --regime ${item} --kind grid
       deps:
         - stages/plan.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/planner
         - src/gompst/constraints
         - src/gompst/robot
@@ -403,10 +471,19 @@ stages:
       cmd: python stages/evaluate.py --regime ${item}
       deps:
         - stages/evaluate.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/io.py
+        - src/gompst/planner/__init__.py
+        - src/gompst/planner/trajectory.py
+        - src/gompst/robot/collision.py
+        - src/gompst/robot/ik.py
+        - src/gompst/robot/model.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/evaluate.py
         - src/gompst/experiments/batch.py
-        - src/gompst/experiments/problems.py
+        - src/gompst/problem.py
         - src/gompst/cell
         - ${paths.problems}
         - data/${item}/plans/table
@@ -437,6 +514,31 @@ stages:
       cmd: python stages/report.py --regime ${item}
       deps:
         - stages/report.py
+        - src/gompst/cell/calibration.py
+        - src/gompst/cell/executor.py
+        - src/gompst/cell/lift.py
+        - src/gompst/cell/params.py
+        - src/gompst/cell/scene.py
+        - src/gompst/cell/sensor.py
+        - src/gompst/cell/simulate.py
+        - src/gompst/cell/suction.py
+        - src/gompst/data/rawlog.py
+        - src/gompst/experiments/batch.py
+        - src/gompst/problem.py
+        - src/gompst/robot/collision.py
+        - src/gompst/robot/ik.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/learned.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/io.py
+        - src/gompst/learn/mlp.py
+        - src/gompst/learn/modelfile.py
+        - src/gompst/planner/__init__.py
+        - src/gompst/planner/trajectory.py
+        - src/gompst/robot/model.py
+        - src/gompst/robot/specific_force.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/report.py
         - src/gompst/experiments/figures.py
@@ -518,3 +620,57 @@ stages:
           cache: false
       - ${paths.results_root}/regime_map.png:
           cache: false
+  # --- media: the example problem seen, per regime (video + multi-exposure stills) -----------
+  media:
+    foreach: ${experiment.regimes}
+    do:
+      cmd: python stages/media.py --regime ${item}
+      deps:
+        - stages/media.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
+        - src/gompst/gl.py
+        - src/gompst/problem.py
+        - src/gompst/experiments/media.py
+        - src/gompst/experiments/cases.py
+        - src/gompst/cell
+        - src/gompst/data/rawlog.py
+        - src/gompst/constraints/base.py
+        - src/gompst/constraints/suction.py
+        - src/gompst/constraints/learned.py
+        - src/gompst/planner/__init__.py
+        - src/gompst/planner/trajectory.py
+        - src/gompst/learn
+        - src/gompst/robot
+        - ${paths.problems}
+        - data/${item}/plans/table
+        - data/${item}/plans/table.csv
+        - data/${item}/evaluation/trials.csv
+        - data/${item}/models
+      params:
+        - media
+        - experiment.example
+        - experiment.seed
+        - planner.h
+        - planner.d_safe
+        - cells.${item}
+        - robot
+        - gripper
+        - object
+        - paths.problems
+        - paths.plans
+        - paths.evaluation
+        - paths.models
+        - paths.analytic
+        - paths.media
+        - paths.results
+      outs:
+        - data/${item}/media/example.mp4
+        - results/${item}/media/still_jgomp.png:
+            cache: false
+        - results/${item}/media/still_gompst_headline.png:
+            cache: false
+      metrics:
+        - results/${item}/media/media.json:
+            cache: false

@@ -9,13 +9,15 @@ folder is replaced as a whole, atomically), the lift table ``<paths.collect_tabl
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from gompst.config import HEADLINE, get, load_params
+from gompst.cell.collection import CellLift
+from gompst.config import HEADLINE, get, load_params, settings
 from gompst.data.collect import CollectConfig, collect_and_record, plot_grid
 from gompst.io import atomic_directory, atomic_path, atomic_write_json
 
@@ -32,14 +34,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params, regime=args.regime)
-    cfg = CollectConfig.from_config(params.collect, seed=get(params, "collect.seed", int))
+    cfg = settings(params, "collect", CollectConfig)
     if args.workers is not None:
-        cfg = CollectConfig(**{**cfg.__dict__, "workers": args.workers})
+        cfg = dataclasses.replace(cfg, workers=args.workers)
     plain = OmegaConf.to_container(params, resolve=True)
     raw_root = Path(get(params, "paths.raw", str))
     results = Path(get(params, "paths.results", str)) / "data"
     with atomic_directory(raw_root) as tmp:
-        lifts, grid, summary = collect_and_record(cfg, tmp, plain)  # type: ignore[arg-type]
+        lifts, grid, summary = collect_and_record(cfg, tmp, CellLift(plain))  # type: ignore[arg-type]
     with atomic_path(get(params, "paths.collect_table", str)) as tmp_csv:
         lifts.to_csv(tmp_csv, index=False)
     with atomic_path(results / "collect_grid.csv") as tmp_csv:

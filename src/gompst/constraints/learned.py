@@ -190,3 +190,17 @@ class LearnedSuctionConstraint:
             jacobian=np.zeros((n, self.h, STATE_DIM)),
             labels=self._labels(n),
         )
+
+
+def g_along_trajectory(
+    robot: RobotModel, model_path: Path | str, mass_kg: float, traj, d_safe: float = 0.5
+) -> np.ndarray:
+    """(N,) g_θ of the learned model at each waypoint of ``traj`` (a
+    :class:`gompst.planner.trajectory.Trajectory`; window ending at each waypoint), as the
+    planner sees it. Raises :class:`ModelFileError` for a model that cannot be used."""
+    from gompst.robot.specific_force import specific_force
+
+    constraint = LearnedSuctionConstraint(
+        robot, model_path, mass_kg=mass_kg, d_safe=d_safe, t_step_s=float(traj.t_step_s)
+    )
+    return constraint.probabilities(specific_force(robot, traj.q, traj.qd, traj.qdd))

@@ -1,4 +1,4 @@
-"""Self-supervised data collection: the paper's boundary search (§4.3, DESIGN §6).
+"""Self-supervised data collection: the paper's boundary search (§4.3).
 
 For every (mass, grasp angle) the search walks a grid of Ruckig limits — ``a_max`` levels
 (m/s², increasing) × ``j_max`` levels (m/s³, increasing) — one lift at a time:
@@ -17,8 +17,10 @@ search with fresh per-lift randomisation; pass ``p`` of ``P`` shifts every level
 grid step (geometrically), so the passes fill the space between grid lines near the boundary.
 
 The search decides failure **from the logged pressure** (the :class:`~gompst.data.label
-.LossDetector` applied to the raw log, as on hardware), never from the cell's truth; the truth is
-recorded next to it for diagnostics. Every lift writes one raw-log folder. Walks are independent
+.LossDetector` applied to the raw log by :func:`judge_log`, as on hardware), never from the
+cell's truth; the truth is recorded next to it for diagnostics. The lift itself is an argument
+(:data:`LiftFunction`): the virtual cell's is :class:`gompst.cell.collection.CellLift`, a
+hardware cell would pass its own. Every lift writes one raw-log folder. Walks are independent
 and fan out over ``workers`` processes (spawn context); each lift's seed derives from the config
 seed and the lift's (mass, angle, pass, step) indices through ``numpy.random.SeedSequence``, so
 the results do not depend on the number of workers or their scheduling. Lift folders are named
@@ -129,9 +131,10 @@ def shifted(values: np.ndarray, shift: float, spacing: str) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CollectConfig:
-    """Boundary-search settings (``conf/collect``). ``a_max_range`` [m/s²], ``j_max_range``
+    """Boundary-search settings (the ``collect`` group). ``a_max_range`` [m/s²], ``j_max_range``
     [m/s³], ``n_a``/``n_j`` levels, ``spacing`` (log|linear), ``passes`` per (mass, angle),
-    ``max_lifts_per_walk`` (None: the walk's natural bound), ``workers`` processes."""
+    ``max_lifts_per_walk`` (None: the walk's natural bound), ``workers`` processes, ``seed`` of
+    the per-lift seeds. Raises ``ValueError`` out of range."""
 
     masses_kg: tuple[float, ...]
     grasp_angles_deg: tuple[float, ...]
@@ -139,48 +142,26 @@ class CollectConfig:
     j_max_range: tuple[float, float]
     n_a: int
     n_j: int
-    spacing: str = "log"
-    passes: int = 1
-    max_lifts_per_walk: int | None = None
-    workers: int = 1
-    seed: int = 0
+    spacing: str
+    passes: int
+    max_lifts_per_walk: int | None
+    workers: int
+    seed: int
 
     def __post_init__(self) -> None:
         if not self.masses_kg or not self.grasp_angles_deg:
-            raise ValueError("collect.masses_kg and collect.grasp_angles_deg must not be empty")
+            raise ValueError("'masses_kg' and 'grasp_angles_deg' must not be empty")
         if any(m <= 0 for m in self.masses_kg):
-            raise ValueError(f"collect.masses_kg must be positive, got {self.masses_kg}")
+            raise ValueError(f"'masses_kg' must be positive, got {self.masses_kg}")
         if any(not 0.0 <= a <= 90.0 for a in self.grasp_angles_deg):
-            raise ValueError(
-                f"collect.grasp_angles_deg must be in [0, 90], got {self.grasp_angles_deg}"
-            )
+            raise ValueError(f"'grasp_angles_deg' must be in [0, 90], got {self.grasp_angles_deg}")
         if self.passes < 1 or self.workers < 1:
-            raise ValueError("collect.passes and collect.workers must be >= 1")
+            raise ValueError("'passes' and 'workers' must be >= 1")
+        for key in ("a_max_range", "j_max_range"):
+            if len(getattr(self, key)) != 2:
+                raise ValueError(f"'{key}' must be [low, high], got {getattr(self, key)}")
         levels(*self.a_max_range, self.n_a, self.spacing)
         levels(*self.j_max_range, self.n_j, self.spacing)
-
-    @classmethod
-    def from_config(cls, cfg: Any, seed: int) -> CollectConfig:
-        def pair(key: str) -> tuple[float, float]:
-            value = [float(v) for v in cfg[key]]
-            if len(value) != 2:
-                raise ValueError(f"collect.{key} must be [low, high], got {value}")
-            return value[0], value[1]
-
-        max_lifts = cfg.get("max_lifts_per_walk")
-        return cls(
-            masses_kg=tuple(float(m) for m in cfg["masses_kg"]),
-            grasp_angles_deg=tuple(float(a) for a in cfg["grasp_angles_deg"]),
-            a_max_range=pair("a_max_range"),
-            j_max_range=pair("j_max_range"),
-            n_a=int(cfg["n_a"]),
-            n_j=int(cfg["n_j"]),
-            spacing=str(cfg.get("spacing", "log")),
-            passes=int(cfg.get("passes", 1)),
-            max_lifts_per_walk=None if max_lifts is None else int(max_lifts),
-            workers=int(cfg.get("workers", 1)),
-            seed=int(seed),
-        )
 
     def a_levels(self, pass_index: int = 0) -> np.ndarray:
         base = levels(*self.a_max_range, self.n_a, self.spacing)
@@ -206,7 +187,6 @@ class WalkTask:
     pass_index: int
     config: CollectConfig
     raw_root: str
-    params: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -229,17 +209,15 @@ class LiftOutcome:
 LiftFunction = Callable[[float, float, float, float, int, Path], LiftOutcome]
 
 
-def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[str, Any]]:
+def run_walk(task: WalkTask, lift_fn: LiftFunction) -> list[dict[str, Any]]:
     """Run one walk; ``lift_fn(mass, angle, a_max, j_max, seed, raw_root)`` runs one lift, writes
-    its raw-log folder under ``raw_root`` and judges it; it defaults to the virtual cell
-    (:func:`cell_lift_function`). Returns one row per lift (``LIFT_TABLE_COLUMNS``)."""
+    its raw-log folder under ``raw_root`` and judges it (the virtual cell's is
+    :class:`gompst.cell.collection.CellLift`). Returns one row per lift (``LIFT_TABLE_COLUMNS``)."""
     cfg = task.config
     mass = cfg.masses_kg[task.mass_idx]
     angle = cfg.grasp_angles_deg[task.angle_idx]
     a_lv = cfg.a_levels(task.pass_index)
     j_lv = cfg.j_levels(task.pass_index)
-    if lift_fn is None:
-        lift_fn = cell_lift_function(task.params)
     rows: list[dict[str, Any]] = []
 
     def outcome(i: int, k: int, step: int) -> bool | None:
@@ -279,32 +257,6 @@ def run_walk(task: WalkTask, lift_fn: LiftFunction | None = None) -> list[dict[s
     return rows
 
 
-def cell_lift_function(params: dict[str, Any]) -> LiftFunction:
-    """A :data:`LiftFunction` running lifts in the virtual cell (one
-    :class:`gompst.cell.lift.LiftRunner`, which caches the scene and IK path of a walk's mass and
-    angle) and judging them from the logged pressure with the ``label.detector`` rule."""
-    from omegaconf import OmegaConf
-
-    from gompst.cell.lift import LiftRequest, LiftRunner
-    from gompst.data.label import LossDetector
-    from gompst.data.rawlog import LogFormatError, read_raw_log
-    from gompst.robot.model import load_robot_from_params
-
-    cfg = OmegaConf.create(params)
-    robot = load_robot_from_params(cfg)
-    runner = LiftRunner.from_params(robot, cfg)
-    detector = LossDetector.from_config(cfg.label.detector)
-
-    def lift(mass, angle, a_max, j_max, seed, raw_root: Path) -> LiftOutcome:
-        request = LiftRequest(
-            mass_kg=mass, grasp_angle_deg=angle, a_max=a_max, j_max=j_max, seed=seed
-        )
-        result = runner.run(request, log_dir=raw_root)
-        return judge_log(Path(result.log_dir), detector, result, read_raw_log, LogFormatError)
-
-    return lift
-
-
 def judge_log(log_dir: Path, detector: Any, result: Any, reader: Any, error: type) -> LiftOutcome:
     """Decide a lift from its raw log's pressure (as on hardware); attach the cell's truth
     (``result.failed``, ``result.t_fail_s`` on the log clock, ``result.peak_specific_force``)."""
@@ -330,10 +282,10 @@ def judge_log(log_dir: Path, detector: Any, result: Any, reader: Any, error: typ
     )
 
 
-def walk_tasks(cfg: CollectConfig, raw_root: Path | str, params: dict[str, Any]) -> list[WalkTask]:
+def walk_tasks(cfg: CollectConfig, raw_root: Path | str) -> list[WalkTask]:
     """Every (mass, angle, pass) walk, in a fixed order."""
     return [
-        WalkTask(m, a, p, cfg, str(raw_root), params)
+        WalkTask(m, a, p, cfg, str(raw_root))
         for m in range(len(cfg.masses_kg))
         for a in range(len(cfg.grasp_angles_deg))
         for p in range(cfg.passes)
@@ -343,16 +295,16 @@ def walk_tasks(cfg: CollectConfig, raw_root: Path | str, params: dict[str, Any])
 def collect(
     cfg: CollectConfig,
     raw_root: Path | str,
-    params: dict[str, Any],
-    lift_fn: LiftFunction | None = None,
+    lift_fn: LiftFunction,
     progress: bool = True,
 ) -> pd.DataFrame:
-    """Run every walk (in ``cfg.workers`` spawned processes when > 1; a custom ``lift_fn`` must
-    then be picklable, i.e. a module-level function) and return the lift table, sorted by
-    (mass, angle, pass, step)."""
+    """Run every walk (in ``cfg.workers`` spawned processes when > 1; ``lift_fn`` must then be
+    picklable: a module-level function or an object such as
+    :class:`gompst.cell.collection.CellLift`) and return the lift table, sorted by (mass,
+    angle, pass, step)."""
     from tqdm import tqdm
 
-    tasks = walk_tasks(cfg, raw_root, params)
+    tasks = walk_tasks(cfg, raw_root)
     Path(raw_root).mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     bar = tqdm(total=len(tasks), desc="collect", unit="walk", disable=not progress)
@@ -491,13 +443,12 @@ def plot_grid(lifts: pd.DataFrame, cfg: CollectConfig, path: Path | str, dpi: in
 def collect_and_record(
     cfg: CollectConfig,
     raw_root: Path | str,
-    params: dict[str, Any],
-    lift_fn: LiftFunction | None = None,
+    lift_fn: LiftFunction,
     progress: bool = True,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     """:func:`collect` timed, plus the grid table and the summary."""
     started = time.perf_counter()
-    lifts = collect(cfg, raw_root, params, lift_fn, progress)
+    lifts = collect(cfg, raw_root, lift_fn, progress)
     wall = time.perf_counter() - started
     return lifts, grid_table(lifts), summarise(lifts, wall, cfg.workers)
 
@@ -510,6 +461,7 @@ __all__: Sequence[str] = (
     "collect",
     "collect_and_record",
     "grid_table",
+    "judge_log",
     "lift_seed",
     "plot_grid",
     "run_walk",

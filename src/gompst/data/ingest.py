@@ -79,45 +79,40 @@ class IngestConfig:
 
     ``savgol_window`` (odd, samples at the joint rate), ``savgol_polyorder`` (< window, ≥ 2 for
     ``diff_source="q"``), ``diff_source`` (``"q"`` or ``"qd"``), ``robot_name`` (logs naming
-    another robot are rejected), gap and coverage tolerances [s] passed to ``read_raw_log``.
+    another robot are rejected; the ``robot`` group's name, given by the caller), gap and coverage
+    tolerances [s] passed to ``read_raw_log``; the nominal ``joint_rate_hz`` / ``pressure_rate_hz``
+    and the ``raw_roots`` folders to ingest. Built by ``gompst.config.settings(params, "ingest",
+    IngestConfig, robot_name=...)``; raises ``ValueError`` out of range.
     """
 
-    savgol_window: int = 5
-    savgol_polyorder: int = 3
-    diff_source: str = "qd"
-    robot_name: str = "ur5"
-    joint_max_gap_s: float = 0.030
-    pressure_max_gap_s: float = 0.050
-    coverage_tol_s: float = 0.050
+    savgol_window: int
+    savgol_polyorder: int
+    diff_source: str
+    robot_name: str
+    joint_max_gap_s: float
+    pressure_max_gap_s: float
+    coverage_tol_s: float
+    joint_rate_hz: float
+    pressure_rate_hz: float
+    raw_roots: tuple[str, ...]
 
     def __post_init__(self) -> None:
         if self.savgol_window < 3 or self.savgol_window % 2 == 0:
-            raise ValueError(f"ingest.savgol_window must be odd and ≥ 3, got {self.savgol_window}")
+            raise ValueError(f"'savgol_window' must be odd and ≥ 3, got {self.savgol_window}")
+        if self.diff_source not in ("q", "qd"):
+            raise ValueError(f"'diff_source' must be 'q' or 'qd', got {self.diff_source!r}")
         need = 2 if self.diff_source == "q" else 1
         if not need <= self.savgol_polyorder < self.savgol_window:
             raise ValueError(
-                f"ingest.savgol_polyorder must be in [{need}, {self.savgol_window - 1}] for "
+                f"'savgol_polyorder' must be in [{need}, {self.savgol_window - 1}] for "
                 f"diff_source={self.diff_source!r}, got {self.savgol_polyorder}"
             )
-        if self.diff_source not in ("q", "qd"):
-            raise ValueError(f"ingest.diff_source must be 'q' or 'qd', got {self.diff_source!r}")
-
-    @classmethod
-    def from_config(cls, cfg: Any, robot_name: str) -> IngestConfig:
-        """From the ``ingest`` config group (missing keys take the defaults above)."""
-        keys = (
-            "savgol_window",
-            "savgol_polyorder",
-            "diff_source",
-            "joint_max_gap_s",
-            "pressure_max_gap_s",
-            "coverage_tol_s",
-        )
-        kwargs = {k: cfg[k] for k in keys if k in cfg}
-        for k in ("savgol_window", "savgol_polyorder"):
-            if k in kwargs:
-                kwargs[k] = int(kwargs[k])
-        return cls(robot_name=robot_name, **kwargs)
+        if not (self.joint_rate_hz > 0 and self.pressure_rate_hz > 0):
+            raise ValueError("'joint_rate_hz' and 'pressure_rate_hz' must be > 0")
+        for key in ("joint_max_gap_s", "pressure_max_gap_s", "coverage_tol_s"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and 0.0 < value <= 10.0):
+                raise ValueError(f"'{key}' must be in (0, 10] s, got {value}")
 
 
 @dataclass(frozen=True)
@@ -305,20 +300,40 @@ def ingest_lift(raw: RawLog, robot: Any, cfg: IngestConfig) -> IngestedLift:
     row["n_samples"] = len(samples)
     row["duration_s"] = float(t_uniform[-1] - t_uniform[0])
     row["joint_period_s"] = dt
-    row["truth_failed"], row["truth_t_fail_s"], row["truth_t_vent_s"] = _truth_outcome(raw, t0)
-    return IngestedLift(
-        meta.lift_id, samples, pressure, row, _filter_error(raw, t_uniform, q, qd, qdd, s, robot)
-    )
+    # Ground truth is a diagnostic: a malformed truth file never rejects the lift.
+    try:
+        truth_outcome = _truth_outcome(raw, t0)
+    except (ValueError, TypeError, IndexError) as exc:
+        log.warning("%s: truth.json/npz ignored (%s)", raw.path, exc)
+        truth_outcome = (None, math.nan, math.nan)
+    try:
+        filter_error = _filter_error(raw, t_uniform, q, qd, qdd, s, robot)
+    except (ValueError, TypeError, IndexError) as exc:
+        log.warning("%s: truth.npz ignored (%s)", raw.path, exc)
+        filter_error = None
+    row["truth_failed"], row["truth_t_fail_s"], row["truth_t_vent_s"] = truth_outcome
+    return IngestedLift(meta.lift_id, samples, pressure, row, filter_error)
+
+
+class IngestInputError(ValueError):
+    """The batch itself cannot be read (a raw root that does not exist); names the root."""
 
 
 def find_lift_folders(roots: Iterable[Path | str]) -> list[Path]:
     """Every candidate lift folder: the immediate, non-hidden sub-directories of each root
-    (sorted). A folder without ``meta.json`` is still a candidate (it will be rejected)."""
+    (sorted). A folder without ``meta.json`` is still a candidate (it will be rejected). Raises
+    :class:`IngestInputError` for a root that is missing or not a folder."""
     out: list[Path] = []
     for root in roots:
         root = Path(root)
+        if not root.exists():
+            raise IngestInputError(
+                f"config key 'ingest.raw_roots': the raw-log root {root} does not exist"
+            )
         if not root.is_dir():
-            raise FileNotFoundError(f"raw-log root {root} does not exist or is not a folder")
+            raise IngestInputError(
+                f"config key 'ingest.raw_roots': the raw-log root {root} is not a folder"
+            )
         out += sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith("."))
     return out
 
@@ -333,8 +348,8 @@ def ingest_directories(
     """Ingest every lift folder under ``roots``; one bad lift never stops the others."""
     from tqdm import tqdm
 
-    limits = limits or JointLimits.from_robot(robot)
     folders = find_lift_folders(roots)
+    limits = limits or JointLimits.from_robot(robot)
     accepted: list[IngestedLift] = []
     rejected: list[dict[str, str]] = []
     seen: dict[str, Path] = {}

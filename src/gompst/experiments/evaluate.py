@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -67,8 +66,8 @@ def _outcome_name(outcome: Any) -> str:
 def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalContext) -> list[Row]:
     """Execute one trajectory ``context.trials`` times; one row per trial."""
     from gompst.cell.executor import execute
-    from gompst.experiments.problems import load_problem
     from gompst.planner.trajectory import Trajectory
+    from gompst.problem import load_problem
 
     case = task.case
     seed = case.seed(context.base_seed)
@@ -121,10 +120,10 @@ def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalCont
 
 def evaluate_worker(context: EvalContext, tasks: list[EvalTask]) -> list[Row]:
     """Worker entry point: load the robot once, execute every task of the chunk."""
-    from gompst.robot.model import load_robot
+    from gompst.robot.model import load_robot_from_params
 
     cfg = OmegaConf.create(context.params)
-    robot = load_robot(cfg.robot, cfg.gripper)
+    robot = load_robot_from_params(cfg)
     rows: list[Row] = []
     for task in tasks:
         rows.extend(evaluate_case(task, cfg, robot, context))
@@ -193,10 +192,3 @@ def trials_table(rows: list[Row]) -> pd.DataFrame:
     df["h"] = df["h"].astype("Int64")
     df["reason"] = df["reason"].astype(object).fillna("")
     return df
-
-
-def write_table(df: pd.DataFrame, path: Path | str) -> None:
-    """Write a table atomically as CSV."""
-    from gompst.io import atomic_write_text
-
-    atomic_write_text(path, df.to_csv(index=False))

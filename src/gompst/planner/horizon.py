@@ -5,16 +5,16 @@ Search strategy (counted in QP solves, reported by the planner):
 1. **Ruckig estimate.** ``T_r`` = duration of Ruckig's time-optimal, time-synchronised joint motion
    from start to goal at rest under the same velocity / acceleration / jerk limits (a few µs).
    The discrete J-GOMP problem (piecewise-constant acceleration, jerk bounded between steps) has
-   its optimum within about one step of ``T_r`` (measured: ``0 ≤ H·t_step − T_r < t_step``):
-   ``H_0 = ⌈T_r / t_step⌉``.
-2. **Bracket.** Solve the SQP at the start horizon (``H_0``, or the planner's reference start
-   above it with a suction constraint, see ``plan``). If feasible, gallop *down* by 1, 2, 4, …
-   steps until a horizon fails (for J-GOMP this takes one or two tries, and a too-short horizon
-   is rejected by the first QP, see ``sqp``). If infeasible, grow until feasible: by one step
-   while the first (projection) QP proves the linear constraints alone infeasible (one QP solve
-   each), else geometrically (``H ← ⌈H · growth⌉``); the last failure and the first success
-   bracket the answer. With ``warm_from_failures`` each longer horizon starts from the last
-   failed iterate of a shorter one, slowed down (lower accelerations: usually near-feasible).
+   its optimum within about one step of ``T_r`` (``docs/planner.md``): ``H_0 = ⌈T_r / t_step⌉``.
+2. **Bracket.** Solve the SQP at the start horizon (``H_0``, or with a suction constraint the
+   reference start, :func:`reference_start`, or the scaled estimate,
+   :func:`scaled_estimate_start`). If feasible, gallop *down* by 1, 2, 4, … steps until a horizon
+   fails (for J-GOMP this takes one or two tries, and a too-short horizon is rejected by the
+   first QP, see ``sqp``). If infeasible, grow until feasible: by one step while the first
+   (projection) QP proves the linear constraints alone infeasible (one QP solve each), else
+   geometrically (``H ← ⌈H · growth⌉``); the last failure and the first success bracket the
+   answer. With ``warm_from_failures`` each longer horizon starts from the last failed iterate of
+   a shorter one, slowed down (lower accelerations: usually near-feasible).
 3. **Bisect** the bracket. Each tried horizon is warm-started from the time-interpolated
    trajectory of the smallest feasible horizon found so far (before the first success: cold,
    or from a failure as above).
@@ -38,12 +38,21 @@ import numpy as np
 
 __all__ = [
     "HorizonSearchResult",
+    "StartChoice",
     "failure_start",
     "grown_horizon",
     "interpolate_warm_start",
+    "reference_start",
     "ruckig_time_optimal",
+    "scaled_estimate",
+    "scaled_estimate_start",
     "search_horizon",
 ]
+
+#: ``reference(H) -> (n, 18) | None``: the J-GOMP trajectory at horizon ``H`` (None if it fails)
+Reference = Callable[[int], "np.ndarray | None"]
+#: ``admissible(x, H) -> bool``: whether waypoints ``0..H`` of ``x`` satisfy every suction row
+Admissible = Callable[[np.ndarray, int], bool]
 
 
 def ruckig_time_optimal(
@@ -109,9 +118,7 @@ def failure_start(results: dict, below: list[int]) -> int:
 
     Slowing a failed path down normally brings it closer to feasibility from horizon to horizon;
     when it does not, that path is a local minimum carried along, and more time does not repair
-    it (measured: in the suction grid's 2.1 kg / d_safe 0.05 case the chain from H = 64 on kept
-    a violation of ~0.1 up to H = 117 and the plan ended at 2.95 s; restarting from the closest
-    failure found 1.78-1.80 s)."""
+    it (the case that showed it: ``docs/planner.md``, horizon search)."""
     last = below[-1]
     if len(below) < 2:
         return last
@@ -119,6 +126,88 @@ def failure_start(results: dict, below: list[int]) -> int:
     if any(v is None for v in violation.values()) or violation[last] < violation[below[-2]]:
         return last
     return min(below, key=lambda k: (violation[k], -k))
+
+
+@dataclass(frozen=True)
+class StartChoice:
+    """Where the horizon search starts: at ``horizon``; ``seed = (x, h_ref, h_from)`` is the
+    J-GOMP reference ``x`` (at ``h_ref``) that stands in for a missing feasible solution at the
+    horizons ``≥ h_from`` (interpolated to them); None: no reference."""
+
+    horizon: int
+    seed: tuple[np.ndarray, int, int] | None = None
+
+
+def reference_start(
+    h0: int, h_max: int, growth: float, reference: Reference, admissible: Admissible, tries: int = 3
+) -> StartChoice:
+    """Start of a suction-constrained search (``planner.reference_start``): the J-GOMP motion at
+    ``H_0`` (Ruckig's bound) is what a cold start at ``H_0`` would begin from anyway, and at
+    ``H_0`` it is nearly the only motion there is; if it violates a suction row the search starts
+    one growth step higher, from that motion slowed down, rather than spending a full suction SQP
+    on ``H_0`` first. When the collision-only SQP cannot clear the obstacles at ``H_0`` (it can
+    stall with the arm through a box), the reference is tried at up to ``tries`` growing horizons.
+    No reference at all: start at ``h0`` cold."""
+    h_ref = h0
+    for _ in range(tries):
+        ref = reference(h_ref)
+        if ref is not None:
+            start = h_ref if admissible(ref, h_ref) else grown_horizon(h_ref, growth, h_max)
+            return StartChoice(start, (ref, h_ref, start))
+        h_ref = grown_horizon(h_ref, growth, h_max)
+    return StartChoice(h0)
+
+
+def scaled_estimate(ref: np.ndarray, h_ref: int, h_max: int, admissible: Admissible) -> int | None:
+    """Smallest ``H ≥ h_ref`` at which the uniformly time-scaled ``ref`` (same path; speeds × k,
+    accelerations × k², k = h_ref / H) is ``admissible`` — constraint evaluations only, no QP.
+    Gallop then bisect (admissibility is assumed monotone in the slow-down); None if even
+    ``h_max`` fails."""
+
+    def ok(h: int) -> bool:
+        return admissible(interpolate_warm_start(ref, h_ref, h, h + 1), h)
+
+    if ok(h_ref):
+        return h_ref
+    lo, step = h_ref, 1
+    while True:
+        hi = min(h_max, lo + step)
+        if ok(hi):
+            break
+        if hi >= h_max:
+            return None
+        lo, step = hi, 2 * step
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ok(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def scaled_estimate_start(
+    h0: int,
+    h_max: int,
+    reference: Reference,
+    admissible: Admissible,
+    refine: Callable[[int, int], int] | None = None,
+) -> StartChoice:
+    """Start of a suction-constrained search at the opt-in estimate (``planner.scaled_estimate``):
+    where the J-GOMP motion (the first of ``h0 .. h0 + 3`` that has one), uniformly slowed down,
+    first satisfies the suction rows (:func:`scaled_estimate`; an upper estimate of the answer,
+    usually feasible at once), warm-started from that slowed-down motion. ``refine(h_ref,
+    h_est)`` may lower the estimate (``planner.min_acceleration_estimate``)."""
+    for h_ref in range(h0, min(h0 + 3, h_max) + 1):
+        ref = reference(h_ref)
+        if ref is None:
+            continue
+        h_est = scaled_estimate(ref, h_ref, h_max, admissible)
+        if h_est is None:
+            return StartChoice(h0)
+        start = refine(h_ref, h_est) if refine is not None else h_est
+        return StartChoice(start, (ref, h_ref, h_est))
+    return StartChoice(h0)
 
 
 @dataclass
@@ -150,7 +239,7 @@ def search_horizon(
     ``h_initial ≥ 1``; horizons above ``h_max`` or at most ``h_floor`` (known infeasible, e.g.
     shorter than a proven lower bound) are never tried. ``gallop=False`` steps down by one
     from a feasible ``h_initial`` instead of 1, 2, 4, …. ``cold_retries``: how many warm
-    failures just below the answer are retried from a cold start (step 5 of the module doc).
+    failures just below the answer are retried from a cold start (step 4 of the module doc).
     """
     tried: dict[int, str] = {}
     results: dict[int, object] = {}
@@ -216,8 +305,8 @@ def search_horizon(
             lo_bad = h
     while True:
         while hi_good - lo_bad > 1:
-            # the upper middle when the bracket is even: a failed SQP costs 2-3 times a
-            # successful warm one (measured: 13.6 against 2.7 QPs on the suction grid)
+            # the upper middle when the bracket is even: a failed SQP costs a few times a
+            # successful warm one (docs/planner.md)
             mid = (hi_good + lo_bad + 1) // 2
             if attempt(mid):
                 hi_good = mid

@@ -7,50 +7,36 @@ the QP of :mod:`gompst.planner.qp` inside the trust box ``|X − X̄| ≤ Δ · 
 violations):
 
 - ratio ≥ ``accept_ratio`` → accept; ratio ≥ ``grow_ratio`` → Δ ← min(Δ·grow, Δ_max);
-- otherwise backtrack along the step (``backtrack_steps``, α = ½, ¼): the first point
+- otherwise backtrack along the step (``backtrack_steps``, e.g. α = ½, ¼): the first point
   ``X̄ + α (X − X̄)`` whose actual decrease is ≥ ``accept_ratio`` × α × predicted (the model
   merit is convex along the step, so α × predicted bounds its decrease there from below) is
-  accepted and Δ ← α·Δ — the QP step costs far more than the one or two constraint evaluations
-  this takes, and the network's linearisation through the specific force is often good only for
-  part of a step (on the binding benchmark this removed a quarter of the QP solves, same motion
-  times); if no fraction passes, reject and Δ ← Δ·shrink;
+  accepted and Δ ← α·Δ; if no fraction passes, reject and Δ ← Δ·shrink;
 - when the predicted decrease is negligible, Δ < Δ_min, or the worst violation is *crawling*
-  (not below ``stall_ratio`` × its value ``stall_window`` iterations ago; the non-smooth
-  collision distances make a collapsed trust region creep for many iterations): if the
-  constraints hold we are done,
-  else μ ← μ·``penalty_growth`` — unless ``penalty_max`` is reached or the worst violation did not
-  drop below ``stall_ratio`` × its value at the start of this penalty level (a local minimum of
-  the violation, e.g. an arm threaded through a box): then the horizon is declared infeasible.
+  (not below ``stall_ratio`` × its value ``stall_window`` accepted steps ago): if the
+  constraints hold we are done, else μ ← μ·``penalty_growth`` — unless ``penalty_max`` is
+  reached or the worst violation did not drop below ``stall_ratio`` × its value at the start of
+  this penalty level (a local minimum of the violation): then the horizon is infeasible.
 
-Trial points (the QP's step and the backtracking fractions) are evaluated lazily
-(``lazy_trials``): group by group, cheapest first, stopping as soon as the merit of the groups
-evaluated so far (a lower bound of the full merit, since violations are ≥ 0) already fails the
-test. The decisions are exactly those of the full merit. On the six binding plans (d_safe 0.05)
-108 of the 346 evaluations of both groups are trial points rejected on the network's rows
-alone, whose collision query (≈ 2.6 ms, twice the network's) is then skipped.
+Trial points are evaluated lazily (``lazy_trials``): group by group, cheapest first, stopping as
+soon as the merit of the groups evaluated so far (a lower bound of the full merit, violations
+being ≥ 0) fails the test — the decisions of the full merit, with fewer evaluations.
 
-The QP aims at ``upper − margin`` (the bound tightened by a small margin in the row's units:
-``linearisation_margin`` = 1e-3, i.e. 1 mm or 1e-3 m/s², unless ``group_margins`` names the
-group: the learned rows are logits and use 0.03, odds × 0.97), so a step lands inside the true
-bound instead of creeping towards it over many iterations; the model merit counts only the slack
-beyond that margin. Larger learned margins (0.1) saved more QPs on the paper problems but made
-6 of the 44 suction-grid answers 1–8 steps longer: aiming far inside a thin feasible set
-misleads the steps (docs/planner.md).
+The QP aims at ``upper − margin`` (``linearisation_margin`` in the row's units, or the group's
+entry of ``group_margins``), so that a step lands inside the true bound instead of creeping up to
+it; the model merit counts only the slack beyond that margin.
 
-Iteration 0 is a projection: a QP with an (effectively) unbounded trust box from the warm start,
-which need not satisfy the dynamics (retried with a smaller box, ``projection_trust_retry``, if
-the solver fails numerically). If that QP is infeasible, the *linear* constraints (limits,
-jerk, dynamics, start/goal at rest in ``H`` steps) cannot be met, whatever the non-linear ones:
-the horizon is too short — detected in one QP solve.
+Iteration 0 is a projection: a QP with an (effectively) unbounded trust box
+(``projection_trust``; ``projection_trust_retry`` after a numerical failure) from the warm start,
+which need not satisfy the dynamics. If that QP is infeasible, the *linear* constraints (limits,
+jerk, dynamics, start/goal at rest in ``H`` steps) cannot be met: the horizon is too short —
+detected in one QP solve.
 
-With ``stop_when_feasible`` (used by the horizon search, which only needs to know whether ``H``
-works) the SQP returns as soon as an accepted iterate satisfies every non-linear constraint —
-and without any QP when the warm start already satisfies every constraint, linear ones included.
-
-With ``extrapolate_limit`` a violation that falls too slowly to reach the tolerance within the
-iteration limit (:func:`hopeless_rate`, over the last ``extrapolate_window`` accepted steps) ends
-the horizon as infeasible at once: the verdict the limit would give, without the remaining QP
-solves.
+With ``stop_when_feasible`` (the horizon search only needs to know whether ``H`` works) the SQP
+returns as soon as an accepted iterate satisfies every non-linear constraint, and without any QP
+when the warm start already satisfies every constraint, linear ones included. With
+``extrapolate_limit`` a violation that falls too slowly to reach the tolerance within the
+iteration limit (:func:`hopeless_rate`) ends the horizon as infeasible at once: the verdict the
+limit would give. What each rule bought, measured, is in ``docs/planner.md``.
 """
 
 from __future__ import annotations
@@ -80,43 +66,59 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SQPSettings:
-    """Trust-region / penalty parameters. Trust sizes are multiples of ``trust_scale`` (18,).
+    """Trust-region / penalty parameters (``planner.sqp`` in ``conf/planner/default.yaml``, where
+    every value and its reason live). Trust sizes are multiples of ``trust_scale`` (18,) of
+    :func:`run_sqp`; violations and margins are in the units of the constraint rows (m, m/s²,
+    logit).
 
-    ``cold_max_iterations`` caps a solve that starts without a feasible neighbouring horizon
-    (the horizon search retries such a failure warm-started, see ``horizon``).
-    ``group_margins`` maps a constraint name to its own ``linearisation_margin`` (row units);
-    ``extrapolate_window`` is the window of :func:`hopeless_rate` (0: ``stall_window``);
-    ``backtrack_steps`` the fractions of a rejected step tried before the trust box shrinks;
-    ``lazy_trials`` stops evaluating a trial point's groups once its merit is certain to fail the
-    test (the same decisions, fewer evaluations; False evaluates every group, for comparison)."""
+    Iterations: ``max_iterations`` (warm start), ``cold_max_iterations`` (a solve without a
+    feasible neighbouring horizon; the horizon search retries such a failure warm).
+    Trust box: ``trust_initial``, ``trust_min``, ``trust_max``; ``trust_grow`` / ``trust_shrink``
+    factors; a step is accepted at actual / predicted decrease ≥ ``accept_ratio`` and grows the
+    box at ≥ ``grow_ratio``; ``backtrack_steps`` are the fractions (in (0, 1)) of a rejected step
+    tried before the box shrinks; ``improvement_tol`` is the negligible predicted decrease.
+    Penalty μ: ``penalty_initial``, × ``penalty_growth`` up to ``penalty_max``.
+    Tolerances: ``constraint_tol`` (accepted non-linear violation), ``linear_tol`` (of the linear
+    rows when a warm start is checked without a QP); ``linearisation_margin`` (how far inside a
+    bound the QP aims) unless ``group_margins`` names the group (each in [0, 1)).
+    Projection (iteration 0): trust ``projection_trust``, retried with
+    ``projection_trust_retry`` after a numerical failure.
+    Stalls: the worst violation must fall below ``stall_ratio`` × its value ``stall_window``
+    accepted steps earlier. ``extrapolate_limit``: end a horizon whose violation, falling at its
+    rate over ``extrapolate_window`` steps (0: ``stall_window``), would need more than
+    ``extrapolate_factor`` × the iterations left (:func:`hopeless_rate`).
+    ``stop_when_feasible``: return at the first accepted iterate satisfying every row.
+    ``lazy_trials``: evaluate a trial point's groups cheapest first and stop once its merit is
+    certain to fail the test (the same decisions; False evaluates every group, for comparison).
+    """
 
-    max_iterations: int = 25
-    cold_max_iterations: int = 8
-    trust_initial: float = 0.3
-    trust_min: float = 1e-3
-    trust_max: float = 2.0
-    trust_grow: float = 2.0
-    trust_shrink: float = 0.3
-    accept_ratio: float = 0.1
-    grow_ratio: float = 0.75
-    penalty_initial: float = 1e5
-    penalty_growth: float = 10.0
-    penalty_max: float = 1e8
-    constraint_tol: float = 1e-4
-    linear_tol: float = 1e-7
-    linearisation_margin: float = 1e-3
-    group_margins: dict = field(default_factory=lambda: {"learned_suction": 0.03})
-    improvement_tol: float = 1e-5
-    projection_trust: float = 1e3
-    projection_trust_retry: float = 10.0
-    stall_ratio: float = 0.95
-    stall_window: int = 5
-    extrapolate_limit: bool = True
-    extrapolate_factor: float = 2.0
-    extrapolate_window: int = 3
-    stop_when_feasible: bool = True
-    backtrack_steps: tuple[float, ...] = (0.5, 0.25)
-    lazy_trials: bool = True
+    max_iterations: int
+    cold_max_iterations: int
+    trust_initial: float
+    trust_min: float
+    trust_max: float
+    trust_grow: float
+    trust_shrink: float
+    accept_ratio: float
+    grow_ratio: float
+    penalty_initial: float
+    penalty_growth: float
+    penalty_max: float
+    constraint_tol: float
+    linear_tol: float
+    linearisation_margin: float
+    group_margins: dict[str, float]
+    improvement_tol: float
+    projection_trust: float
+    projection_trust_retry: float
+    stall_ratio: float
+    stall_window: int
+    extrapolate_limit: bool
+    extrapolate_factor: float
+    extrapolate_window: int
+    stop_when_feasible: bool
+    backtrack_steps: tuple[float, ...]
+    lazy_trials: bool
 
     def __post_init__(self) -> None:
         for name, margin in self.group_margins.items():
@@ -219,7 +221,7 @@ def run_sqp(
     constraints: Sequence[TrajectoryConstraint],
     x_init: np.ndarray,
     trust_scale: np.ndarray,
-    settings: SQPSettings = SQPSettings(),
+    settings: SQPSettings,
 ) -> SQPResult:
     """Solve the SQP at the horizon already set on ``qp`` (``qp.set_problem``), from ``x_init``.
 

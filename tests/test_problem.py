@@ -12,7 +12,7 @@ import yaml
 
 from gompst.config import REPO_ROOT, compose_params, regime_view
 from gompst.experiments.make_problems import generate_all
-from gompst.experiments.problems import (
+from gompst.problem import (
     JointGoal,
     PoseGoal,
     ProblemFileError,
@@ -21,7 +21,7 @@ from gompst.experiments.problems import (
     problem_from_dict,
     save_problem,
 )
-from gompst.robot.model import load_robot
+from gompst.robot.model import load_robot_from_params
 
 SEPARATIONS = {"transport_0.8m": 0.8, "transport_0.9m": 0.9, "transport_1.0m": 1.0}
 
@@ -33,7 +33,7 @@ def params():
 
 @pytest.fixture(scope="module")
 def robot(params):
-    return load_robot(params.robot, params.gripper)
+    return load_robot_from_params(params)
 
 
 @pytest.fixture(scope="module")
