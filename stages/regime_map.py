@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 import yaml
+from omegaconf import OmegaConf
 
 from gompst.config import get, load_params, regime_view
 from gompst.data.label import StaticVacuum
@@ -28,7 +29,7 @@ from gompst.experiments import figures
 from gompst.experiments.cases import build_cases
 from gompst.experiments.regime_map import (
     RegimeMapSettings,
-    check_levels,
+    concat_levels,
     level_name,
     level_params,
     level_summary,
@@ -93,8 +94,6 @@ def main(argv: list[str] | None = None) -> int:
         settings = RegimeMapSettings(
             settings.source, settings.target, args.levels, settings.overrides
         )
-    from omegaconf import OmegaConf
-
     raw = OmegaConf.to_container(raw_cfg, resolve=True)
     root = Path(get(raw_cfg, "paths.regime_map", str))
     started = time.perf_counter()
@@ -102,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     for k in range(settings.levels):
         log.info("level %d of %d (t = %.2f)", k + 1, settings.levels, settings.fractions()[k])
         summaries.append(run_level(raw, settings, k, root))  # type: ignore[arg-type]
-    table = check_levels(summaries)
+    table = concat_levels(summaries)
     out = Path(get(raw_cfg, "paths.results_root", str))
     atomic_write_text(out / "regime_map.csv", table.to_csv(index=False, float_format="%.6g"))
     figures.regime_map(table, settings.source, settings.target, out / "regime_map.png")

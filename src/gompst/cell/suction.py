@@ -40,7 +40,7 @@ gripper (same points, so angular momentum is conserved).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -63,7 +63,8 @@ class SuctionState:
     peel_area: np.ndarray  # (4,) m², leak area opened by lip peel (lags the peel excess)
     delta_prev: np.ndarray | None = None  # (4, 3) last deflection (tool frame), m
     slip_mag: np.ndarray | None = None  # (4,) |slip|, m (None until the first slip)
-    since_slip: np.ndarray | None = None  # (4,) s since the lip last slid (None: never slid)
+    # (4,) s since the lip last slid; inf: it has not slid (its static friction holds)
+    since_slip: np.ndarray = field(default_factory=lambda: np.full(4, np.inf))
 
     def copy(self) -> SuctionState:
         return SuctionState(
@@ -77,7 +78,7 @@ class SuctionState:
             self.peel_area.copy(),
             None if self.delta_prev is None else self.delta_prev.copy(),
             None if self.slip_mag is None else self.slip_mag.copy(),
-            None if self.since_slip is None else self.since_slip.copy(),
+            self.since_slip.copy(),
         )
 
 
@@ -110,14 +111,12 @@ class SuctionModel:
         # pure Coulomb (ratio 1) keeps the single-coefficient arithmetic of the strong cell
         self._stick_slip = physics.static_friction_ratio > 1.0
 
-    def _friction_limit(self, state: SuctionState, n: np.ndarray, dt: float) -> np.ndarray:
+    def _friction_limit(self, state: SuctionState, n: np.ndarray) -> np.ndarray:
         """(4,) friction limit (N): static ``r_s μ N`` for a sticking lip, kinetic ``μ N`` within
         ``t_restick`` of its last slip."""
         mu = self.ph.friction_mu
         if not self._stick_slip:
             return mu * n
-        if state.since_slip is None:
-            state.since_slip = np.full(4, np.inf)
         sticking = state.since_slip >= self.ph.restick_time_s
         return np.where(sticking, mu * self.ph.static_friction_ratio, mu) * n
 
@@ -219,7 +218,7 @@ class SuctionModel:
         # shear bristle + Coulomb limit: f_t = -k_s e - c_s ė with e = δ_t - slip
         ft = self._ks_neg * (delta[:, :2] - state.slip) - ph.shear_damping_n_s_m * rate[:, :2]
         mag = np.sqrt(ft[:, 0] ** 2 + ft[:, 1] ** 2)
-        limit = self._friction_limit(state, n, dt)
+        limit = self._friction_limit(state, n)
         sliding = mag > limit
         if self._stick_slip:
             # a lip held at exactly its kinetic limit has stopped (its slip no longer moves):

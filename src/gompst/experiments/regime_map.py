@@ -22,6 +22,8 @@ from typing import Any
 import pandas as pd
 
 from gompst.config import ConfigError, get, get_int
+from gompst.experiments.cases import Variant
+from gompst.experiments.report import with_time_ratio
 
 MAP_COLUMNS = (
     "level",
@@ -93,8 +95,8 @@ class RegimeMapSettings:
         for name in (source, target):
             if name not in cells:
                 raise ConfigError(f"config key '{key}': regime '{name}' has no cell in 'cells'")
-        return cls(source, target, get_int(cfg, f"{key}.levels", minimum=2),
-                   dict(get(cfg, f"{key}.overrides", dict)))  # fmt: skip
+        levels = get_int(cfg, f"{key}.levels", minimum=2)
+        return cls(source, target, levels, dict(get(cfg, f"{key}.overrides", dict)))
 
     def fractions(self) -> list[float]:
         return [k / (self.levels - 1) for k in range(self.levels)]
@@ -134,13 +136,12 @@ def level_summary(
     for col in ("method", "h", "d_safe", "mass_kg", "trials", "successes", "motion_time_s"):
         if col not in table1.columns:
             raise ValueError(f"table1.csv: column '{col}' is missing")
-    df = table1.copy()
-    jg = df[df["method"] == "jgomp"].set_index("mass_kg")["motion_time_s"]
-    df["ratio"] = df["motion_time_s"] / df["mass_kg"].map(jg)
+    df = with_time_ratio(table1)
     rows = []
     for (method, h, d_safe), g in df.groupby(["method", "h", "d_safe"], dropna=False, sort=False):
         trials, succ = int(g["trials"].sum()), int(g["successes"].sum())
-        label = method if method != "gompst" else f"GOMP-ST ({int(h)}, {float(d_safe):.2f})"
+        gompst = method == "gompst"
+        variant = Variant(method, int(h) if gompst else None, float(d_safe) if gompst else None)
         rows.append(
             {
                 "level": level,
@@ -149,22 +150,18 @@ def level_summary(
                 "method": method,
                 "h": h,
                 "d_safe": d_safe,
-                "label": {
-                    "jgomp": "J-GOMP",
-                    "gompfit-multimodal": "GOMP-FIT multimodal",
-                    "gompfit-unimodal": "GOMP-FIT unimodal",
-                }.get(method, label),
+                "label": variant.label,
                 "trials": trials,
                 "successes": succ,
                 "success_rate": succ / trials if trials else math.nan,
                 "motion_time_s": float(g["motion_time_s"].mean()),
-                "time_ratio_to_jgomp": float(g["ratio"].mean()),
+                "time_ratio_to_jgomp": float(g["time_ratio_to_jgomp"].mean()),
             }
         )
     return pd.DataFrame(rows, columns=list(MAP_COLUMNS))
 
 
-def check_levels(levels: Sequence[pd.DataFrame]) -> pd.DataFrame:
+def concat_levels(levels: Sequence[pd.DataFrame]) -> pd.DataFrame:
     """All levels' summaries in one table, in level order."""
     if not levels:
         raise ValueError("the regime map has no level")
