@@ -179,7 +179,9 @@ def test_json_duplicate_keys_and_nan(seed):
     for constant in ("NaN", "Infinity", "-Infinity"):
         with pytest.raises(InputFileError, match="NaN/Infinity"):
             load_json_text(f'{{"a": {constant}}}')
-        assert math.isnan(load_json_text('{"a": NaN}', allow_nan=True)["a"]) or constant
+    # Where the caller allows them, the constants come through as floats.
+    assert math.isnan(load_json_text('{"a": NaN}', allow_nan=True)["a"])
+    assert load_json_text('{"a": -Infinity}', allow_nan=True)["a"] == -math.inf
 
 
 def test_text_files(tmp_path):

@@ -33,6 +33,20 @@ def sheet(params):
     )
 
 
+def block_centroid_height_m(mass_kg: float) -> float:
+    """Half the height of the steel block of ``conf/object/steel_block.yaml`` (100 × 100 mm
+    face, 7850 kg/m³): the oracle's own geometry, not the datasheet's helper."""
+    height = mass_kg / (7850.0 * 0.100 * 0.100)
+    return height / 2.0
+
+
+def test_centroid_height_is_half_the_block_height(sheet):
+    # 1.57 kg of steel on a 100 × 100 mm face is 20 mm tall: the centroid is 10 mm above the face.
+    assert sheet.centroid_height_m(1.57) == pytest.approx(0.010, rel=1e-9)
+    for mass in (1.3, 1.5, 1.6, 1.7, 2.2):
+        assert sheet.centroid_height_m(mass) == pytest.approx(block_centroid_height_m(mass))
+
+
 def lp_holds(sheet: SuctionDatasheet, mass_kg: float, s: np.ndarray) -> bool:
     """Independent check: do cup forces exist that satisfy eqs. (1)–(5) with α ≥ 0, β ≤ μα?
 
@@ -42,7 +56,7 @@ def lp_holds(sheet: SuctionDatasheet, mass_kg: float, s: np.ndarray) -> bool:
     """
     n = sheet.n_cups
     fs = sheet.suction_force_per_cup_n
-    c = sheet.centroid_height_m(mass_kg)
+    c = block_centroid_height_m(mass_kg)
     x, y = sheet.cup_xy_m[:, 0], sheet.cup_xy_m[:, 1]
     st = np.hypot(s[0], s[1])
     t = s[:2] / st if st > 1e-12 else np.array([1.0, 0.0])
@@ -76,7 +90,7 @@ def test_solver_satisfies_balance_equations(sheet):
     s = rng.normal(0, 15, size=(50, 3))
     m = 1.5
     sol = solve_quasi_static(sheet, m, s)
-    fs, c = sheet.suction_force_per_cup_n, sheet.centroid_height_m(m)
+    fs, c = sheet.suction_force_per_cup_n, block_centroid_height_m(m)
     xy = sheet.cup_xy_m
     ok = np.isfinite(sol.gamma)
     for k in np.flatnonzero(ok):

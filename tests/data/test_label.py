@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 from datasynth import DETECTOR, INGEST, P_ATM_KPA, make_log
 
 from gompst.config import load_params
@@ -66,6 +67,35 @@ def test_detects_failures_within_two_sampling_periods():
         assert d.t_loss_s > t_fail - PERIOD  # never before the rise starts
     errors = np.array(errors)
     assert np.mean(np.abs(errors) <= 2 * PERIOD) >= 0.95
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_loss_time_is_the_interpolated_crossing_of_a_noise_free_vent(seed):
+    """Closed form: a noise-free vent from ``hold`` (at t0) to ``p_end`` (reached at t1), with
+    the ease-out shape λ(u) = 1 − (1 − u)³, crosses ``onset_fraction`` between the two samples
+    that bracket it; the detector's loss time is the linear interpolation between exactly those
+    two samples. A monotone trace is unchanged by the running median, so this holds to rounding on
+    any sample grid, and an onset or bracket shifted by one sample misses it (the vent is curved,
+    so interpolating from the wrong pair gives another time)."""
+    rng = np.random.default_rng([71, seed])
+    period = rng.uniform(0.001, 0.008)
+    t = -0.3 + rng.uniform(0, period) + period * np.arange(int(1.8 / period))
+    hold, p_end = rng.uniform(60.0, 85.0), P_ATM_KPA - rng.uniform(0.0, 3.0)
+    t0 = rng.uniform(0.05, 1.0)
+    t1 = t0 + period * rng.uniform(8.0, 40.0)
+    lam = 1.0 - (1.0 - np.clip((t - t0) / (t1 - t0), 0.0, 1.0)) ** 3
+    p = hold + (p_end - hold) * lam
+    level = DET.onset_fraction
+    i = int(np.flatnonzero(lam < level)[-1])  # lam[i] < level <= lam[i + 1]
+    expected = t[i] + (level - lam[i]) / (lam[i + 1] - lam[i]) * (t[i + 1] - t[i])
+    d = DET.detect(t, p)
+    assert d.failed
+    assert d.t_loss_s == pytest.approx(expected, abs=1e-9)
+    # and the interpolation error against the continuous crossing is below one period
+    u_cross = 1.0 - (1.0 - level) ** (1.0 / 3.0)
+    assert abs(d.t_loss_s - (t0 + u_cross * (t1 - t0))) < period
+    assert d.p_hold_kpa == pytest.approx(hold)
+    assert d.p_end_kpa == pytest.approx(p_end)
 
 
 def test_never_labels_a_held_lift_failed():
@@ -161,6 +191,9 @@ def test_augmentation_counts_and_scales():
         assert lo <= ratio.min()
         assert ratio.max() <= hi
         assert np.unique(np.round(ratio[:, 0], 12)).size == len(copies)  # all different
+        # ε ~ U(0, epsilon) over the whole range: a narrower or shifted range fails the KS test
+        eps = np.abs(ratio[:, 0] - 1.0)
+        assert stats.kstest(eps, stats.uniform(0.0, cfg.epsilon).cdf).pvalue > 1e-3
     again = augment(df, h, cfg, np.random.default_rng(1))
     pd.testing.assert_frame_equal(out, again)
 

@@ -21,6 +21,7 @@ from gompst.experiments.cases import Variant, build_cases
 from gompst.experiments.evaluate import TRIAL_COLUMNS, evaluation_tasks, trials_table
 from gompst.experiments.planning import PLAN_COLUMNS, plans_table
 from gompst.experiments.report import (
+    PAPER_TABLE1,
     TABLE1_COLUMNS,
     ReportInputError,
     format_latex,
@@ -152,8 +153,19 @@ def test_speedup_definition(cases):
         t_st = rows[rows["variant"] == cases.headline]["motion_time_s"].iloc[0]
         t_fit = rows[rows["method"] == "gompfit-multimodal"]["motion_time_s"].iloc[0]
         assert math.isclose(value, 1 - t_st / t_fit)
-    # The paper's numbers: 1.931 s vs 2.304 s is +16 %.
-    assert round(100 * (1 - 1.931 / 2.304)) == 16
+
+
+def test_speedup_reproduces_the_papers_speedup_row(cases):
+    """``speedups`` on the paper's own motion times gives the paper's printed Speedup column
+    (+16, +30, +36, +58 %, Table 1 of the paper's source), an oracle independent of our code."""
+    rows = [
+        {"variant": v, "method": v.method, "mass_kg": mass, "motion_time_s": times[1]}
+        for v in cases.variants
+        if v.key in PAPER_TABLE1
+        for mass, times in PAPER_TABLE1[v.key].items()
+    ]
+    sp = speedups(pd.DataFrame(rows), cases.headline)
+    assert {m: round(100 * v) for m, v in sp.items()} == {1.3: 16, 1.5: 30, 1.6: 36, 1.7: 58}
 
 
 def test_markdown_layout(cases):

@@ -63,7 +63,35 @@ def test_each_violation_is_caught_and_named(robot, free_plan, name, mutate):
     rep = _check(robot, arrays, start, goal, traj.t_step_s)
     assert not rep.feasible
     assert rep.violations[name] > rep.tolerances[name]
-    assert name in rep.reason or rep.worst in rep.reason
+    # The reason names the check with the largest violation/tolerance ratio, with its figure.
+    ratios = {k: v / rep.tolerances[k] for k, v in rep.violations.items()}
+    worst = max(ratios, key=ratios.get)
+    assert rep.worst == worst
+    assert rep.reason.startswith(f"{worst} violated by {rep.violations[worst]:.3g} ")
+
+
+@pytest.mark.parametrize(
+    ("name", "index", "array"),
+    [
+        ("dynamics_qd", (9, 1), "qd"),
+        ("start", (0, 4), "qd"),
+        ("start", (0, 2), "qdd"),
+        ("start", (0, 1), "q"),
+        ("goal", (-1, 2), "qd"),
+        ("goal", (-1, 3), "qdd"),
+    ],
+)
+def test_every_residual_of_a_check_counts(robot, free_plan, name, index, array):
+    """Each component of the dynamics and boundary residuals is in its check: a perturbation δ
+    planted in one of them is measured as (at least) δ, from the closed form of the residual."""
+    traj, start, goal = free_plan
+    arrays = {"q": traj.q.copy(), "qd": traj.qd.copy(), "qdd": traj.qdd.copy()}
+    delta = 3e-3
+    arrays[array][index] += delta
+    rep = _check(robot, (arrays["q"], arrays["qd"], arrays["qdd"]), start, goal, traj.t_step_s)
+    assert not rep.feasible
+    # qd[k] enters res_qd[k-1] with +δ (and res_qd[k] with −δ); a boundary value enters once.
+    assert rep.violations[name] == pytest.approx(delta, abs=1e-6)
 
 
 def test_nan_is_infeasible(robot, free_plan):
