@@ -541,6 +541,8 @@ stages:
         - src/gompst/robot/specific_force.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/report.py
+        - src/gompst/experiments/evaluate.py
+        - src/gompst/experiments/readme_figures.py
         - src/gompst/experiments/figures.py
         - src/gompst/experiments/cell_targets.py
         - src/gompst/experiments/regime_map.py
@@ -582,6 +584,8 @@ stages:
         - results/${item}/success_vs_time.png:
             cache: false
         - results/${item}/example_boundary.png:
+            cache: false
+        - results/${item}/quoted.json:
             cache: false
       metrics:
         - results/${item}/metrics.json:

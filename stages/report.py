@@ -7,7 +7,9 @@ gripper, paths), ``{paths.plans}/{table,grid}.csv``, ``{paths.evaluation}/trials
 example trajectories and the headline learned model. Writes into ``{paths.results}``:
 ``table1.md``, ``table1.tex``, ``table1.csv`` (long form), ``table1_vs_paper.md``,
 ``suction_grid.csv``,
-``suction_grid.png``, ``success_vs_time.png``, ``example_boundary.png`` and ``metrics.json``.
+``suction_grid.png``, ``success_vs_time.png``, ``example_boundary.png``, ``metrics.json`` and
+``quoted.json`` (figures the READMEs quote that no table holds: trial outcomes, the learned
+g_θ's peak along J-GOMP's plans).
 """
 
 from __future__ import annotations
@@ -24,16 +26,19 @@ from gompst.config import HEADLINE, get, get_float, load_params, regimes
 from gompst.experiments import figures
 from gompst.experiments.cases import ExperimentCases, Variant, build_cases, model_path
 from gompst.experiments.cell_targets import targets_markdown
+from gompst.experiments.readme_figures import ResultFiles, fill_figures
 from gompst.experiments.regime_map import regime_map_markdown
 from gompst.experiments.report import (
     format_latex,
     format_markdown,
     format_vs_paper,
     metrics,
+    peak_along,
     replace_block,
     stage_times_markdown,
     summarise,
     to_csv,
+    trial_outcomes,
 )
 from gompst.io import atomic_write_json, atomic_write_text
 
@@ -81,6 +86,45 @@ def example_curves(cfg, cases: ExperimentCases, plans: pd.DataFrame) -> list[fig
     return curves
 
 
+def quoted_figures(cfg, cases: ExperimentCases, plans: pd.DataFrame, trials: pd.DataFrame):
+    """``quoted.json``: the trial outcomes, and the headline model's peak g_θ and the peak specific
+    force ‖s‖ (tool frame, m/s²) along the plans of J-GOMP, multimodal GOMP-FIT and the headline
+    GOMP-ST for every problem and mass (computed as the example curves are)."""
+    from gompst.constraints.learned import LearnedSuctionConstraint
+    from gompst.planner.trajectory import Trajectory
+    from gompst.robot.model import load_robot_from_params
+    from gompst.robot.specific_force import specific_force
+
+    robot = load_robot_from_params(cfg)
+    t_step = get_float(cfg, "planner.t_step_s", minimum=0.0)
+    path = model_path(cfg, cases.headline)
+
+    def probabilities(trajectory: str, mass_kg: float) -> np.ndarray:
+        traj = Trajectory.load(trajectory)
+        constraint = LearnedSuctionConstraint(
+            robot, path, mass_kg=mass_kg, d_safe=cases.headline.d_safe, t_step_s=t_step
+        )
+        return constraint.probabilities(specific_force(robot, traj.q, traj.qd, traj.qdd))
+
+    def specific_force_norm(trajectory: str, mass_kg: float) -> np.ndarray:
+        traj = Trajectory.load(trajectory)
+        return np.linalg.norm(specific_force(robot, traj.q, traj.qd, traj.qdd), axis=1)
+
+    along = (Variant("jgomp"), Variant("gompfit-multimodal"), cases.headline)
+    masses = cases.masses_kg
+    return {
+        "trials": trial_outcomes(trials),
+        "g_theta_peak": {
+            "model": cases.headline.label,
+            "d_safe": cases.headline.d_safe,
+            "along": {v.key: peak_along(plans, v, masses, probabilities) for v in along},
+        },
+        "specific_force_peak_m_s2": {
+            v.key: peak_along(plans, v, masses, specific_force_norm) for v in along
+        },
+    }
+
+
 def readme_blocks(cfg, stage_times: Path | None) -> dict[str, str]:
     """Every generated block the READMEs may hold, from the committed results of every regime:
     ``table1-<regime>``, ``vs-paper-<regime>``, ``cell-targets`` (target × regime),
@@ -104,13 +148,15 @@ def readme_blocks(cfg, stage_times: Path | None) -> dict[str, str]:
     return blocks
 
 
-def update_readme(readme: Path, blocks: dict[str, str]) -> list[str]:
-    """Fill the generated blocks that ``readme`` has (run by hand after a full `dvc repro`; a
-    README is not a stage output, so its discussion stays hand-written). Returns their names."""
+def update_readme(readme: Path, blocks: dict[str, str], files: ResultFiles) -> list[str]:
+    """Fill the generated blocks that ``readme`` has and rewrite its inline quoted figures from
+    ``files`` (run by hand after a full `dvc repro`; a README is not a stage output, so its
+    discussion stays hand-written). Returns the names of the blocks filled."""
     text = readme.read_text(encoding="utf-8")
     filled = [name for name in blocks if f"<!-- BEGIN {name} -->" in text]
     for name in filled:
         text = replace_block(text, name, blocks[name])
+    text = fill_figures(text, files, str(readme))
     atomic_write_text(readme, text)
     return filled
 
@@ -126,16 +172,19 @@ def main(argv: list[str] | None = None) -> None:
         type=Path,
         nargs="+",
         metavar="README",
-        help="instead of the stage: fill the READMEs' generated blocks from the results",
+        help="instead of the stage: fill the READMEs' generated blocks and quoted figures",
     )
     parser.add_argument("--stage-times", type=Path, help="with --update-readme: stage times JSON")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     cfg = load_params(args.params, regime=args.regime)
     if args.update_readme is not None:
-        blocks = readme_blocks(load_params(args.params, regime=None), args.stage_times)
+        shared = load_params(args.params, regime=None)
+        blocks = readme_blocks(shared, args.stage_times)
+        files = ResultFiles(get(shared, "paths.results_root", str))
         for readme in args.update_readme:
-            logger.info("%s: filled %s", readme, ", ".join(update_readme(readme, blocks)))
+            filled = update_readme(readme, blocks, files)
+            logger.info("%s: filled %s and the quoted figures", readme, ", ".join(filled))
         return
     cases = build_cases(cfg)
     plans_dir = Path(get(cfg, "paths.plans", str))
@@ -158,6 +207,7 @@ def main(argv: list[str] | None = None) -> None:
     result = metrics(table, cases, plans)
     result["experiment"] = name
     atomic_write_json(out / "metrics.json", result)
+    atomic_write_json(out / "quoted.json", quoted_figures(cfg, cases, plans, trials))
 
     grid_cols = ["problem", "h", "d_safe", "mass_kg", "feasible", "motion_time_s", "status"]
     atomic_write_text(

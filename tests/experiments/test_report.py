@@ -28,9 +28,11 @@ from gompst.experiments.report import (
     format_markdown,
     format_vs_paper,
     metrics,
+    peak_along,
     speedups,
     summarise,
     to_csv,
+    trial_outcomes,
     with_time_ratio,
 )
 
@@ -362,3 +364,75 @@ def _strip(cells: str) -> str:
 
     cells = re.sub(r"\\color\{\w+\}|\\bf|\\phantom\{\*\}", "", cells)
     return cells.replace("\\,\\%", "").replace("*", "")
+
+
+def test_trial_outcomes_count_every_trial_once(cases):
+    _, trials = _synthetic(cases)
+    rng = np.random.default_rng(4)
+    dropped = trials["outcome"] == "dropped"
+    trials.loc[dropped, "t_fail_s"] = rng.uniform(0.05, 0.5, int(dropped.sum()))
+    trials = pd.concat(
+        [trials, pd.DataFrame([{**trials.iloc[0].to_dict(), "trial": -1, "outcome": "error"}])]
+    )
+    out = trial_outcomes(trials)
+    ran = trials[trials["trial"] >= 0]
+    assert out["trials"] == len(ran) == out["held"] + out["failed"]
+    assert out["errors"] == 1
+    assert out["failed"] == sum(v for k, v in out.items() if k in {"dropped", "collision"})
+    drops = ran[ran["outcome"] == "dropped"]["t_fail_s"].astype(float)
+    assert out["median_drop_time_s"] == pytest.approx(float(np.median(drops)))
+
+
+def test_peak_along_serves_mass_free_plans_to_every_mass():
+    plans = pd.DataFrame(
+        [
+            {
+                "method": "jgomp",
+                "h": None,
+                "d_safe": None,
+                "problem": "p",
+                "mass_kg": None,
+                "feasible": True,
+                "trajectory": "j",
+            },
+            {
+                "method": "gompst",
+                "h": 6,
+                "d_safe": 0.5,
+                "problem": "p",
+                "mass_kg": 1.3,
+                "feasible": True,
+                "trajectory": "s13",
+            },
+            {
+                "method": "gompst",
+                "h": 6,
+                "d_safe": 0.05,
+                "problem": "p",
+                "mass_kg": 1.3,
+                "feasible": True,
+                "trajectory": "other",
+            },
+            {
+                "method": "gompst",
+                "h": 6,
+                "d_safe": 0.5,
+                "problem": "q",
+                "mass_kg": 1.3,
+                "feasible": False,
+                "trajectory": None,
+            },
+        ]
+    )
+    seen = []
+
+    def evaluate(trajectory, mass):
+        seen.append((trajectory, mass))
+        return np.array([0.0, mass + (10.0 if trajectory == "other" else 0.0), 0.5])
+
+    assert peak_along(plans, Variant("jgomp"), [1.3, 1.5], evaluate) == {
+        "p": {"1.3": 1.3, "1.5": 1.5}
+    }
+    head = Variant("gompst", 6, 0.5)
+    assert peak_along(plans, head, [1.3, 1.5], evaluate) == {"p": {"1.3": 1.3}}
+    assert ("other", 1.3) not in seen

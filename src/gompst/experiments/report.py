@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from gompst.experiments.cases import ExperimentCases, Variant
+from gompst.experiments.evaluate import SUCCESS_OUTCOME
 
 TABLE1_COLUMNS = (
     "method",
@@ -463,3 +464,50 @@ def format_vs_paper(table: pd.DataFrame, cases: ExperimentCases, title: str = ""
         + " on average over the problems; the paper's J-GOMP 1.355 s)."
     )
     return "\n".join(lines) + "\n"
+
+
+def trial_outcomes(trials: pd.DataFrame) -> dict[str, Any]:
+    """Counts of the executed trials by outcome (``trials``, ``held``, ``failed`` and one count per
+    failure outcome, e.g. ``dropped``), and ``median_drop_time_s``: the median time of the
+    separation after the motion start over the dropped trials (None if none dropped). Error rows
+    (``trial`` < 0, an execution that raised) are counted as ``errors``, not as trials."""
+    _require(trials, ("trial", "outcome", "success", "t_fail_s"), "trials table")
+    ran = trials[trials["trial"] >= 0]
+    counts = ran["outcome"].value_counts()
+    out: dict[str, Any] = {
+        "trials": len(ran),
+        "held": int(ran["success"].astype(bool).sum()),
+        "failed": int((~ran["success"].astype(bool)).sum()),
+        "errors": int((trials["trial"] < 0).sum()),
+    }
+    out.update({str(k): int(v) for k, v in counts.items() if str(k) != SUCCESS_OUTCOME})
+    drops = pd.to_numeric(ran.loc[ran["outcome"] == "dropped", "t_fail_s"], errors="coerce")
+    out["median_drop_time_s"] = float(drops.median()) if drops.notna().any() else None
+    return out
+
+
+def peak_along(
+    plans: pd.DataFrame,
+    variant: Variant,
+    masses_kg: Iterable[float],
+    evaluate,
+) -> dict[str, dict[str, float]]:
+    """Peak of a quantity along ``variant``'s feasible plan of each problem, per mass:
+    ``{problem: {f"{mass:g}": max}}``. ``evaluate(trajectory_path, mass_kg) -> (N,)`` gives the
+    quantity on a plan (e.g. a learned constraint's g_θ per window). A problem without a
+    feasible plan of the variant is left out; a mass-independent plan (``mass_kg`` empty, as
+    J-GOMP's) serves every mass."""
+    rows = plans[(plans["method"] == variant.method) & plans["feasible"].astype(bool)]
+    if variant.method == "gompst":
+        rows = rows[(rows["h"] == variant.h) & np.isclose(rows["d_safe"], variant.d_safe)]
+    out: dict[str, dict[str, float]] = {}
+    for problem in sorted({str(p) for p in rows["problem"]}):
+        of_problem = rows[rows["problem"] == problem]
+        peaks = {}
+        for mass in masses_kg:
+            mass_free = of_problem["mass_kg"].isna()
+            match = of_problem[mass_free | np.isclose(of_problem["mass_kg"].fillna(-1), mass)]
+            if len(match):
+                peaks[f"{mass:g}"] = float(np.max(evaluate(match.iloc[0]["trajectory"], mass)))
+        out[problem] = peaks
+    return out
