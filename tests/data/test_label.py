@@ -198,6 +198,32 @@ def test_augmentation_counts_and_scales():
     pd.testing.assert_frame_equal(out, again)
 
 
+@pytest.mark.parametrize(("k_fail", "k_hold"), [(1, 4), (4, 1), (2, 2), (1, 1)])
+def test_augmentation_multiplicities_per_label(k_fail, k_hold):
+    """Each label is copied to its own total multiplicity, whatever the other's (1 = no copy),
+    and the result has a fresh 0..n-1 index."""
+    h = 2
+    rng = np.random.default_rng(9)
+    df = pd.DataFrame(rng.normal(size=(12, 3 * h)), columns=window_columns(h))
+    df["label"] = (np.arange(12) % 3 == 0).astype(np.int8)
+    df.index = np.arange(100, 112)  # the caller's index is not kept
+    cfg = AugmentConfig(
+        epsilon=0.1, augment_failure=k_fail, augment_success=k_hold, symmetry="none"
+    )
+    out = augment(df, h, cfg, np.random.default_rng(2))
+    assert (out["label"] == 1).sum() == 4 * k_fail
+    assert (out["label"] == 0).sum() == 8 * k_hold
+    assert out["augmented"].sum() == 4 * (k_fail - 1) + 8 * (k_hold - 1)
+    assert out.index.equals(pd.RangeIndex(len(out)))
+
+
+def test_augmentation_names_missing_columns():
+    df = pd.DataFrame({"s0_x": [1.0], "s0_y": [0.0], "label": [1]})
+    cfg = AugmentConfig(epsilon=0.1, augment_failure=2, augment_success=2, symmetry="none")
+    with pytest.raises(ValueError, match=r"lacks columns \['s0_z'\]"):
+        augment(df, 1, cfg, np.random.default_rng(0))
+
+
 def test_symmetry_augmentation_rotates_or_mirrors_the_lateral_force():
     h = 6
     rng = np.random.default_rng(7)
@@ -231,6 +257,38 @@ def test_symmetry_augmentation_rotates_or_mirrors_the_lateral_force():
     assert len(seen) == 8, "all eight symmetries should occur"
     with pytest.raises(ValueError, match="symmetry"):
         AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4, symmetry="c6")
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("epsilon", 0.0, r"'epsilon' must be in \(0, 1\), got 0.0"),
+        ("epsilon", 1.0, r"'epsilon' must be in \(0, 1\), got 1.0"),
+        ("epsilon", 1.5, r"'epsilon' must be in \(0, 1\), got 1.5"),
+        ("augment_failure", 0, r"'augment_failure' must be ≥ 1, got 0"),
+        ("augment_success", -2, r"'augment_success' must be ≥ 1, got -2"),
+    ],
+)
+def test_augment_config_validation_names_field_and_value(field, value, message):
+    good = {"epsilon": 0.05, "augment_failure": 30, "augment_success": 4, "symmetry": "none"}
+    with pytest.raises(ValueError, match=message):
+        AugmentConfig(**{**good, field: value})
+    AugmentConfig(**{**good, "epsilon": 0.999})  # the open interval's inside is accepted
+
+
+def test_d4_is_the_squares_symmetry_group():
+    """Independent of the module's construction: eight distinct integer orthogonal matrices,
+    four rotations (det +1) and four mirrors (det −1), closed under composition."""
+    group = augment_module._d4_matrices()
+    assert group.shape == (8, 2, 2)
+    assert np.array_equal(group, np.round(group))
+    for g in group:
+        np.testing.assert_array_equal(g @ g.T, np.eye(2))
+    assert sorted(np.round(np.linalg.det(group)).astype(int)) == [-1] * 4 + [1] * 4
+    keys = {tuple(g.astype(int).ravel()) for g in group}
+    assert len(keys) == 8
+    assert all(tuple((a @ b).astype(int).ravel()) in keys for a in group for b in group)
+    assert np.array_equal(augment_module.SYMMETRIES["d4"], group)
 
 
 def test_label_dataset_end_to_end(tmp_path):

@@ -68,8 +68,9 @@ def augment(
     """Original windows (``augmented = False``) followed by their scaled copies.
 
     ``windows`` has the columns ``s{j}_{x,y,z}`` (j < h), ``label`` and any others (copied
-    unchanged). Rows of a label are copied in their input order; the result is deterministic
-    given ``rng``'s state.
+    unchanged). Rows of a label are copied in their input order; the result (with a fresh
+    0..n-1 index) is deterministic given ``rng``'s state. Raises ``ValueError`` naming the
+    missing columns.
     """
     cols = [f"s{j}_{ax}" for j in range(h) for ax in ("x", "y", "z")]
     missing = [c for c in [*cols, "label"] if c not in windows.columns]
