@@ -4,6 +4,7 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+RAY_STAMP := $(VENV)/.installed-ray
 export DVC_NO_ANALYTICS := 1
 export MPLBACKEND := Agg
 # DVC stages run `python ...`: it must be the project's interpreter.
@@ -14,7 +15,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 # install the equivalent (or libosmesa6 and MUJOCO_GL=osmesa) by hand.
 GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
 
-.PHONY: install reproduce test lint format bench clean-venv system-packages
+.PHONY: install install-ray reproduce test lint format bench clean-venv system-packages
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -42,6 +43,14 @@ system-packages:
 
 install: $(STAMP)
 
+# The optional Ray backend (pyproject extra `ray`): tests need it (the local-vs-Ray identity
+# test), `make reproduce` does not.
+$(RAY_STAMP): $(STAMP)
+	$(BIN)/pip install --quiet -e '.[dev,media,ray]'
+	touch $(RAY_STAMP)
+
+install-ray: $(RAY_STAMP)
+
 reproduce: install
 	$(BIN)/dvc repro
 
@@ -49,7 +58,7 @@ lint: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: install lint
+test: install-ray lint
 	$(BIN)/pytest
 
 format: install

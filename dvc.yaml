@@ -61,6 +61,7 @@ stages:
         - src/gompst/learn/modelfile.py
         - src/gompst/experiments/cell_targets.py
         - src/gompst/experiments/batch.py
+        - src/gompst/parallel
         - src/gompst/problem.py
         - src/gompst/cell
         - src/gompst/planner
@@ -126,6 +127,7 @@ stages:
         - src/gompst/data/ingest.py
         - src/gompst/io.py
         - src/gompst/data/collect.py
+        - src/gompst/parallel
         - src/gompst/data/rawlog.py
         - src/gompst/data/label.py
         - src/gompst/cell
@@ -392,6 +394,7 @@ stages:
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
+        - src/gompst/parallel
         - src/gompst/problem.py
         - src/gompst/planner
         - src/gompst/constraints
@@ -429,6 +432,7 @@ stages:
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/planning.py
         - src/gompst/experiments/batch.py
+        - src/gompst/parallel
         - src/gompst/problem.py
         - src/gompst/planner
         - src/gompst/constraints
@@ -483,6 +487,7 @@ stages:
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/evaluate.py
         - src/gompst/experiments/batch.py
+        - src/gompst/parallel
         - src/gompst/problem.py
         - src/gompst/cell
         - ${paths.problems}
@@ -524,6 +529,7 @@ stages:
         - src/gompst/cell/suction.py
         - src/gompst/data/rawlog.py
         - src/gompst/experiments/batch.py
+        - src/gompst/parallel
         - src/gompst/problem.py
         - src/gompst/robot/collision.py
         - src/gompst/robot/ik.py

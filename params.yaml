@@ -425,6 +425,11 @@ media:
   exposures: 8
   still_scale: 2
   max_video_bytes: 5000000
+ray:
+  address: auto
+  max_workers: null
+  max_retries: 1
+  runtime_env: {}
 experiment_name: paper
 experiment:
   regimes:
@@ -454,6 +459,7 @@ experiment:
     d_safe: 0.95
   trials: 5
   workers: 2
+  backend: local
   seed: 20230601
   grid:
     h: 6

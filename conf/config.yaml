@@ -15,6 +15,7 @@ defaults:
   - planner: default
   - problem: paper
   - media: default
+  - ray: default
   - experiment: paper
   - _self_
 

@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 
 from gompst import config
 from gompst.config import HEADLINE, get, get_int, load_params
-from gompst.experiments.batch import run_chunks
+from gompst.experiments.batch import backend_from_config, run_chunks
 from gompst.experiments.cell_targets import (
     TargetContext,
     TargetSettings,
@@ -73,8 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         run_target_tasks,
         context,
         tasks,
-        workers=get_int(params, "experiment.workers", minimum=1),
         desc=f"cell targets ({params.regime})",
+        backend=backend_from_config(params, get_int(params, "experiment.workers", minimum=1)),
     )
     key = {(t.kind, t.problem, t.mass_kg, t.factor, t.trial): i for i, t in enumerate(tasks)}
     rows.sort(key=lambda r: key[(r["kind"], r["problem"], r["mass_kg"], r["factor"], r["trial"])])

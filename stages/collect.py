@@ -1,8 +1,9 @@
 """DVC stage ``collect``: the boundary search in the virtual cell → ``data/raw/`` raw logs.
 
 Reads ``params.yaml`` (``collect``, ``cell``, ``robot``, ``gripper``, ``object``,
-``label.detector``, ``paths``); writes one raw-log folder per lift under ``<paths.raw>`` (the
-folder is replaced as a whole, atomically), the lift table ``<paths.collect_table>``, and
+``label.detector``, ``paths``; where the walks run: ``experiment.backend``, ``ray``); writes
+one raw-log folder per lift under ``<paths.raw>`` (the folder is replaced as a whole,
+atomically), the lift table ``<paths.collect_table>``, and
 ``<paths.results>/data/{collect_grid.csv, collect_grid.png, collect_summary.json}``.
 """
 
@@ -20,6 +21,7 @@ from gompst.cell.collection import CellLift
 from gompst.config import HEADLINE, get, load_params, settings
 from gompst.data.collect import CollectConfig, collect_and_record, plot_grid
 from gompst.io import atomic_directory, atomic_path, atomic_write_json
+from gompst.parallel import backend_from_config
 
 log = logging.getLogger("stages.collect")
 
@@ -37,11 +39,17 @@ def main(argv: list[str] | None = None) -> int:
     cfg = settings(params, "collect", CollectConfig)
     if args.workers is not None:
         cfg = dataclasses.replace(cfg, workers=args.workers)
+    backend = backend_from_config(params, cfg.workers)
     plain = OmegaConf.to_container(params, resolve=True)
     raw_root = Path(get(params, "paths.raw", str))
     results = Path(get(params, "paths.results", str)) / "data"
     with atomic_directory(raw_root) as tmp:
-        lifts, grid, summary = collect_and_record(cfg, tmp, CellLift(plain))  # type: ignore[arg-type]
+        lifts, grid, summary = collect_and_record(
+            cfg,
+            tmp,
+            CellLift(plain),  # type: ignore[arg-type]
+            backend=backend,
+        )
     with atomic_path(get(params, "paths.collect_table", str)) as tmp_csv:
         lifts.to_csv(tmp_csv, index=False)
     with atomic_path(results / "collect_grid.csv") as tmp_csv:

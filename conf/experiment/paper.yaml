@@ -23,6 +23,7 @@ experiment:
     - {h: 6, d_safe: 0.95}
   trials: 5                                 # executions per trajectory in the cell (paper: 5)
   workers: 2                                # planning / evaluation processes (spawn)
+  backend: local                            # where batches run: local (processes) | ray (the `ray` group)
   seed: ${seed}
   grid:                                     # the paper's suction-grid figure, GOMP-ST
     h: 6

@@ -12,6 +12,7 @@ experiment:
   gompst_variants: []
   trials: 2
   workers: 2
+  backend: local
   seed: ${seed}
   grid:
     h: 6

@@ -21,7 +21,7 @@ The search decides failure **from the logged pressure** (the :class:`~gompst.dat
 cell's truth; the truth is recorded next to it for diagnostics. The lift itself is an argument
 (:data:`LiftFunction`): the virtual cell's is :class:`gompst.cell.collection.CellLift`, a
 hardware cell would pass its own. Every lift writes one raw-log folder. Walks are independent
-and fan out over ``workers`` processes (spawn context); each lift's seed derives from the config
+and fan out over the batch backend (:mod:`gompst.parallel`: local processes or Ray); each lift's seed derives from the config
 seed and the lift's (mass, angle, pass, step) indices through ``numpy.random.SeedSequence``, so
 the results do not depend on the number of workers or their scheduling. Lift folders are named
 by the cell (``LiftRequest.lift_id``: mass, angle, limits and seed).
@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from gompst.parallel import Backend, run_chunks
 
 log = logging.getLogger(__name__)
 
@@ -292,39 +294,39 @@ def walk_tasks(cfg: CollectConfig, raw_root: Path | str) -> list[WalkTask]:
     ]
 
 
+def collect_walks(lift_fn: LiftFunction, tasks: list[WalkTask]) -> list[dict[str, Any]]:
+    """Run walks one after another with one lift function (a worker's state: the virtual cell's
+    :class:`~gompst.cell.collection.CellLift` builds its robot and scene on the first lift)."""
+    return [row for task in tasks for row in run_walk(task, lift_fn)]
+
+
 def collect(
     cfg: CollectConfig,
     raw_root: Path | str,
     lift_fn: LiftFunction,
     progress: bool = True,
+    backend: Backend | None = None,
 ) -> pd.DataFrame:
-    """Run every walk (in ``cfg.workers`` spawned processes when > 1; ``lift_fn`` must then be
-    picklable: a module-level function or an object such as
-    :class:`gompst.cell.collection.CellLift`) and return the lift table, sorted by (mass,
-    angle, pass, step)."""
-    from tqdm import tqdm
+    """Run every walk and return the lift table, sorted by (mass, angle, pass, step).
 
+    ``backend`` (:func:`gompst.parallel.backend_from_config`; default: local with
+    ``cfg.workers`` processes) decides where the walks run; with more than one worker
+    ``lift_fn`` must be picklable (a module-level function or an object such as
+    :class:`gompst.cell.collection.CellLift`) and, on Ray, every node must see ``raw_root``.
+    A walk whose worker dies stops the collection (or, on Ray, is re-run from its first lift:
+    its raw-log folders are rewritten with the same bytes).
+    """
     tasks = walk_tasks(cfg, raw_root)
     Path(raw_root).mkdir(parents=True, exist_ok=True)
-    rows: list[dict[str, Any]] = []
-    bar = tqdm(total=len(tasks), desc="collect", unit="walk", disable=not progress)
-    if cfg.workers == 1:
-        for task in tasks:
-            rows += run_walk(task, lift_fn)
-            bar.update(1)
-            bar.set_postfix(lifts=len(rows))
-    else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx) as pool:
-            futures = [pool.submit(run_walk, task, lift_fn) for task in tasks]
-            for fut in as_completed(futures):
-                rows += fut.result()
-                bar.update(1)
-                bar.set_postfix(lifts=len(rows))
-    bar.close()
+    rows = run_chunks(
+        collect_walks,
+        lift_fn,
+        tasks,
+        desc="collect",
+        backend=backend if backend is not None else Backend("local", cfg.workers),
+        shared_paths=[str(raw_root)],
+        progress=progress,
+    )
     table = pd.DataFrame(rows, columns=list(LIFT_TABLE_COLUMNS))
     table = table.sort_values(["mass_kg", "grasp_angle_deg", "pass_index", "step"])
     return table.reset_index(drop=True)
@@ -445,10 +447,11 @@ def collect_and_record(
     raw_root: Path | str,
     lift_fn: LiftFunction,
     progress: bool = True,
+    backend: Backend | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     """:func:`collect` timed, plus the grid table and the summary."""
     started = time.perf_counter()
-    lifts = collect(cfg, raw_root, lift_fn, progress)
+    lifts = collect(cfg, raw_root, lift_fn, progress, backend)
     wall = time.perf_counter() - started
     return lifts, grid_table(lifts), summarise(lifts, wall, cfg.workers)
 
@@ -460,6 +463,7 @@ __all__: Sequence[str] = (
     "boundary_walk",
     "collect",
     "collect_and_record",
+    "collect_walks",
     "grid_table",
     "judge_log",
     "lift_seed",

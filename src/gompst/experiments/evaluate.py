@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from gompst.experiments.batch import Row, run_chunks
+from gompst.experiments.batch import BatchJob, Row, backend_from_config, run_chunks
 from gompst.experiments.cases import EvalCase, problem_path, variant_record
 
 logger = logging.getLogger(__name__)
@@ -118,16 +119,32 @@ def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalCont
     return rows
 
 
-def evaluate_worker(context: EvalContext, tasks: list[EvalTask]) -> list[Row]:
-    """Worker entry point: load the robot once, execute every task of the chunk."""
+@dataclass(frozen=True)
+class EvalWorkerState:
+    """An evaluation worker's state, built once per worker: the parameters and the robot."""
+
+    context: EvalContext
+    cfg: DictConfig
+    robot: Any
+
+
+def evaluate_setup(context: EvalContext) -> EvalWorkerState:
+    """Load the robot once per worker."""
     from gompst.robot.model import load_robot_from_params
 
     cfg = OmegaConf.create(context.params)
-    robot = load_robot_from_params(cfg)
+    return EvalWorkerState(context, cfg, load_robot_from_params(cfg))
+
+
+def evaluate_tasks(state: EvalWorkerState, tasks: list[EvalTask]) -> list[Row]:
+    """Execute every task with the worker's state; ``trials`` rows each."""
     rows: list[Row] = []
     for task in tasks:
-        rows.extend(evaluate_case(task, cfg, robot, context))
+        rows.extend(evaluate_case(task, state.cfg, state.robot, state.context))
     return rows
+
+
+EVALUATE_JOB = BatchJob(run=evaluate_tasks, setup=evaluate_setup)
 
 
 def evaluation_tasks(
@@ -155,20 +172,32 @@ def evaluation_tasks(
 def evaluate_all(
     tasks: list[EvalTask], cfg: DictConfig, trials: int, base_seed: int, workers: int
 ) -> pd.DataFrame:
-    """Execute all ``tasks``; the trials table sorted by case and trial."""
+    """Execute all ``tasks`` on the backend of ``experiment.backend`` (``local``: ``workers``
+    processes); the trials table sorted by case and trial. Raises
+    :class:`gompst.config.ConfigError` for bad backend settings and
+    :class:`gompst.parallel.raycluster.ClusterError` for an unusable Ray cluster (before any
+    case)."""
+    backend = backend_from_config(cfg, workers)
     context = EvalContext(
         params=OmegaConf.to_container(cfg, resolve=True),  # type: ignore[arg-type]
         trials=trials,
         base_seed=base_seed,
     )
+    folders = sorted({str(Path(t.trajectory).parent) for t in tasks})
     rows = run_chunks(
-        evaluate_worker, context, tasks, workers, desc="evaluate", on_chunk_error=_chunk_errors
+        EVALUATE_JOB,
+        context,
+        tasks,
+        desc="evaluate",
+        on_chunk_error=_chunk_errors,
+        backend=backend,
+        shared_paths=folders,
     )
     return trials_table(rows)
 
 
 def _chunk_errors(tasks: list[EvalTask], exc: BaseException) -> list[Row]:
-    """Error rows for the cases of a chunk whose worker process died."""
+    """Error rows for the cases whose worker process died."""
     return [
         {
             "plan_id": t.case.plan_id,

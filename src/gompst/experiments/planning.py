@@ -20,7 +20,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from gompst.config import settings
-from gompst.experiments.batch import Row, run_chunks
+from gompst.experiments.batch import BatchJob, Row, backend_from_config, run_chunks
 from gompst.experiments.cases import PlanCase, model_path, problem_path, variant_record
 
 logger = logging.getLogger(__name__)
@@ -134,16 +134,38 @@ def plan_case(
     return row
 
 
-def plan_worker(context: PlanContext, cases: list[PlanCase]) -> list[Row]:
-    """Worker entry point: load the robot and the settings once, plan every case of the chunk."""
+@dataclass(frozen=True)
+class PlanWorkerState:
+    """A plan worker's state, built once per worker: the parameters, the robot, the planner
+    settings and the compiled-QP cache its cases share."""
+
+    context: PlanContext
+    cfg: DictConfig
+    robot: Any
+    planner: Any
+    cache: Any
+
+
+def plan_setup(context: PlanContext) -> PlanWorkerState:
+    """Load the robot and the planner settings, start an empty QP cache."""
     from gompst.planner import PlannerSettings, QPCache
     from gompst.robot.model import load_robot_from_params
 
     cfg = OmegaConf.create(context.params)
     robot = load_robot_from_params(cfg)
     planner = settings(cfg, "planner", PlannerSettings)
-    cache = QPCache()
-    return [plan_case(case, cfg, robot, context, planner, cache) for case in cases]
+    return PlanWorkerState(context, cfg, robot, planner, QPCache())
+
+
+def plan_cases(state: PlanWorkerState, cases: list[PlanCase]) -> list[Row]:
+    """Plan every case with the worker's state; one row each."""
+    return [
+        plan_case(case, state.cfg, state.robot, state.context, state.planner, state.cache)
+        for case in cases
+    ]
+
+
+PLAN_JOB = BatchJob(run=plan_cases, setup=plan_setup)
 
 
 def plan_all(
@@ -154,15 +176,18 @@ def plan_all(
     geometry_mass_kg: float,
     workers: int,
 ) -> pd.DataFrame:
-    """Plan all ``cases`` over ``workers`` processes; the plans table in case order.
+    """Plan all ``cases`` on the backend of ``experiment.backend`` (``local``: ``workers``
+    processes); the plans table in case order.
 
     Trajectories are written to ``write_dir``; the table's ``trajectory`` column names them in
     ``final_dir`` (the caller moves ``write_dir`` there, e.g. with ``atomic_directory``).
-    Raises :class:`gompst.config.ConfigError` for bad planner settings (before any plan).
+    Raises :class:`gompst.config.ConfigError` for bad planner or backend settings and
+    :class:`gompst.parallel.raycluster.ClusterError` for an unusable Ray cluster (before any plan).
     """
     from gompst.planner import PlannerSettings
 
     settings(cfg, "planner", PlannerSettings)
+    backend = backend_from_config(cfg, workers)
     context = PlanContext(
         params=OmegaConf.to_container(cfg, resolve=True),  # type: ignore[arg-type]
         write_dir=str(write_dir),
@@ -170,13 +195,19 @@ def plan_all(
         geometry_mass_kg=geometry_mass_kg,
     )
     rows = run_chunks(
-        plan_worker, context, list(cases), workers, desc="plan", on_chunk_error=_chunk_error_rows
+        PLAN_JOB,
+        context,
+        list(cases),
+        desc="plan",
+        on_chunk_error=_chunk_error_rows,
+        backend=backend,
+        shared_paths=[str(write_dir)],
     )
     return plans_table(rows, [c.plan_id for c in cases])
 
 
 def _chunk_error_rows(cases: list[PlanCase], exc: BaseException) -> list[Row]:
-    """Rows for the cases of a chunk whose worker process died."""
+    """Rows for the cases whose worker process died."""
     return [
         {
             "plan_id": c.plan_id,
