@@ -201,12 +201,20 @@ def run_on_ray(
     started_here = connect(settings)
     try:
         cwd = os.getcwd()
-        check_cluster([cwd, *(os.path.abspath(p) for p in shared_paths)])
+        check_cluster([cwd, *(_existing_ancestor(p) for p in shared_paths)])
         dispatch = _Dispatch(ray, job, context, items, settings, desc, on_chunk_error, cwd)
         return dispatch.run(progress)
     finally:
         if started_here:
             ray.shutdown()
+
+
+def _existing_ancestor(path: str) -> str:
+    """``path`` made absolute, or its nearest ancestor that exists (a folder the batch creates)."""
+    folder = os.path.abspath(path)
+    while not os.path.isdir(folder) and os.path.dirname(folder) != folder:
+        folder = os.path.dirname(folder)
+    return folder
 
 
 class _Dispatch:
