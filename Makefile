@@ -15,7 +15,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 # install the equivalent (or libosmesa6 and MUJOCO_GL=osmesa) by hand.
 GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
 
-.PHONY: install install-ray reproduce test lint format bench clean-venv system-packages
+.PHONY: install install-ray reproduce test lint format bench mutation clean-venv system-packages
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -60,6 +60,12 @@ lint: install
 
 test: install-ray lint
 	$(BIN)/pytest
+
+# Mutation testing of the core modules ([tool.mutmut] in pyproject.toml; docs/testing.md):
+# resumable (mutmut keeps its state in mutants/), then the score per module.
+mutation: install
+	$(BIN)/mutmut run --max-children $$(nproc)
+	$(BIN)/python benchmarks/tools/mutation_scores.py
 
 format: install
 	$(BIN)/ruff format .
