@@ -95,6 +95,8 @@ def test_formats():
     assert format_value(0.1337, "%.1f") == "13.4"
     assert format_value(0.5, ".3f") == "0.500"
     assert format_value(12, "d") == "12"
+    assert format_value(2418, ",d") == "2,418"
+    assert format_value(0.00609, "x1000:.1f") == "6.1"
     assert format_value(None, ".3f") == "n/a"
     assert format_value(float("nan"), "%.1f") == "n/a"
 
@@ -117,3 +119,7 @@ def test_fill_rewrites_values_and_names_the_line(files):
     assert fill_figures(filled, files) == filled
     with pytest.raises(FigureError, match=r"^R\.md:1: source 'json:a/m.json:nope'"):
         fill_figures("<!-- fig json:a/m.json:nope .1f -->1<!-- /fig -->", files, "R.md")
+
+
+def test_count_counts_rows_of_a_text_column(files):
+    assert files.value("csv[count]:t.csv:method=gompst:method") == 2

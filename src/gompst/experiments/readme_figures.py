@@ -16,8 +16,9 @@ root (``paths.results_root``):
 - ``csv[min|max|sum|count|mean]:<file>:<filters>:<column>``: that aggregate over every matching
   row (the filters may be empty: ``csv[max]:regime_map.csv::static_vacuum_kpa``).
 
-``FORMAT`` is a Python format spec for the value (``.3f``, ``d``, ``.0f``); a leading ``%``
-multiplies by 100 first (``%.1f`` writes a rate of 0.133 as ``13.3``). :func:`fill_figures`
+``FORMAT`` is a Python format spec for the value (``.3f``, ``d``, ``,d``); a leading ``%``
+multiplies by 100 first (``%.1f`` writes a rate of 0.133 as ``13.3``), a leading ``x<factor>:``
+by the factor (``x1000:.1f`` writes 0.0061 s as ``6.1`` ms). :func:`fill_figures`
 rewrites every ``VALUE`` from the files; :func:`stale_figures` lists those that differ, which is
 what the tests check so that a README cannot drift from its results.
 """
@@ -138,6 +139,8 @@ class ResultFiles:
         if aggregate is not None:
             if values.empty:
                 raise FigureError(f"source '{source}': no row of {file} matches '{filters}'")
+            if aggregate is AGGREGATES["count"]:
+                return len(values)  # counts rows, whatever the column holds
             return aggregate(pd.to_numeric(values, errors="raise"))
         if len(values) != 1:
             raise FigureError(
@@ -169,6 +172,9 @@ def format_value(value: Any, spec: str) -> str:
         return "n/a"
     if spec.startswith("%"):
         return format(100.0 * float(value), spec[1:])
+    if spec.startswith("x") and ":" in spec:
+        factor, _, rest = spec[1:].partition(":")
+        return format(float(factor) * float(value), rest)
     return format(value, spec)
 
 
