@@ -48,6 +48,7 @@ def files(tmp_path):
     )
     (tmp_path / "t.csv").write_text(
         "method,h,mass_kg,rate\njgomp,,1.3,0.25\ngompst,6,1.3,0.5\ngompst,6,1.50,0.75\n"
+        "learned h=6,6,2.0,0.125\n"
     )
     return ResultFiles(tmp_path)
 
@@ -64,7 +65,9 @@ def test_csv_sources(files):
     assert files.value("csv:t.csv:method=jgomp,h=:rate") == 0.25
     assert files.value("csv:t.csv:method=gompst,mass_kg=1.5:rate") == 0.75  # 1.50 == 1.5
     assert files.value("csv[max]:t.csv:method=gompst:rate") == 0.75
-    assert files.value("csv[count]:t.csv::rate") == 3
+    assert files.value("csv[count]:t.csv::rate") == 4
+    assert files.value("csv:t.csv:method=learned%20h=6:rate") == 0.125
+    assert files.value("csv[count]:t.csv:method=nobody,h=6:rate") == 0
     assert files.value("csv[mean]:t.csv:mass_kg=1.3:rate") == pytest.approx(0.375)
 
 

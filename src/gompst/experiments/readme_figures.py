@@ -12,7 +12,8 @@ root (``paths.results_root``):
   element by its index);
 - ``json[min|max|sum|count|mean]:<file>:<keys>``: that aggregate over a list of numbers;
 - ``csv:<file>:<col>=<value>,...:<column>``: ``column`` of the one row of a CSV file whose
-  columns equal the values (numbers compared as numbers, an empty value matches an empty cell);
+  columns equal the values (numbers compared as numbers, an empty value matches an empty cell,
+  a space is written ``%20``);
 - ``csv[min|max|sum|count|mean]:<file>:<filters>:<column>``: that aggregate over every matching
   row (the filters may be empty: ``csv[max]:regime_map.csv::static_vacuum_kpa``).
 
@@ -134,13 +135,14 @@ class ResultFiles:
             name, sep, wanted = item.partition("=")
             if not sep or name not in df.columns:
                 raise FigureError(f"source '{source}': bad filter '{item}' for {file}")
-            rows = rows[rows[name].map(lambda cell, w=wanted: _same(cell, w))]
+            wanted = unquote(wanted)
+            rows = rows[rows[name].map(lambda cell, w=wanted: _same(cell, w)).astype(bool)]
         values = rows[column]
+        if aggregate is AGGREGATES["count"]:
+            return len(values)  # counts rows, whatever the column holds
         if aggregate is not None:
             if values.empty:
                 raise FigureError(f"source '{source}': no row of {file} matches '{filters}'")
-            if aggregate is AGGREGATES["count"]:
-                return len(values)  # counts rows, whatever the column holds
             return aggregate(pd.to_numeric(values, errors="raise"))
         if len(values) != 1:
             raise FigureError(
