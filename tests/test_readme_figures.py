@@ -44,7 +44,12 @@ def test_results_readme_quotes_its_findings_from_files():
 def files(tmp_path):
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "m.json").write_text(
-        json.dumps({"x": {"1.3": 0.1337, "key with space": 7, "list": [3.0, 1.0, 2.0]}})
+        json.dumps(
+            {
+                "x": {"1.3": 0.1337, "key with space": 7, "list": [3.0, 1.0, 2.0]},
+                "runs": [{"m": 1.3, "a": 0.0, "v": 5}, {"m": 1.3, "a": 90.0, "v": 6}],
+            }
+        )
     )
     (tmp_path / "t.csv").write_text(
         "method,h,mass_kg,rate\njgomp,,1.3,0.25\ngompst,6,1.3,0.5\ngompst,6,1.50,0.75\n"
@@ -59,6 +64,7 @@ def test_json_sources(files):
     assert files.value("json:a/m.json:x/list/1") == 1.0
     assert files.value("json[min]:a/m.json:x/list") == 1.0
     assert files.value("json[sum]:a/m.json:x/list") == 6.0
+    assert files.value("json:a/m.json:runs/[m=1.3,a=90]/v") == 6
 
 
 def test_csv_sources(files):
@@ -78,6 +84,8 @@ def test_csv_sources(files):
         ("json:a/m.json:x/1.4", "no key x/1.4"),
         ("json:a/m.json:x/list/3", "no key x/list/3"),
         ("json[min]:a/m.json:x/1.3", "not a non-empty list"),
+        ("json:a/m.json:runs/[m=1.3]/v", "2 elements match '[m=1.3]'"),
+        ("json:a/m.json:runs/[m]/v", "bad element filter"),
         ("csv:t.csv:method=gompst:rate", "2 rows of t.csv match"),
         ("csv:t.csv:method=none:rate", "0 rows"),
         ("csv[max]:t.csv:method=none:rate", "no row of t.csv matches"),

@@ -9,7 +9,7 @@ root (``paths.results_root``):
 
 - ``json:<file>:<key>/<key>/...``: a value of a JSON file, keys separated by ``/`` (keys may
   hold dots, e.g. ``json:paper/quoted.json:trials/dropped``; a space is written ``%20``, a list
-  element by its index);
+  element by its index or by its fields, ``[mass_kg=1.3,angle_deg=0]``);
 - ``json[min|max|sum|count|mean]:<file>:<keys>``: that aggregate over a list of numbers;
 - ``csv:<file>:<col>=<value>,...:<column>``: ``column`` of the one row of a CSV file whose
   columns equal the values (numbers compared as numbers, an empty value matches an empty cell,
@@ -113,7 +113,9 @@ class ResultFiles:
             self._json[file] = json.loads(path.read_text(encoding="utf-8"))
         value = self._json[file]
         for i, key in enumerate(keys):
-            if isinstance(value, list) and key.isdigit() and int(key) < len(value):
+            if isinstance(value, list) and key.startswith("[") and key.endswith("]"):
+                value = _select(value, key[1:-1], f"source '{source}': {file}")
+            elif isinstance(value, list) and key.isdigit() and int(key) < len(value):
                 value = value[int(key)]
             elif isinstance(value, dict) and key in value:
                 value = value[key]
@@ -149,6 +151,21 @@ class ResultFiles:
                 f"source '{source}': {len(values)} rows of {file} match '{filters}', need one"
             )
         return _number(values.iloc[0])
+
+
+def _select(items: list, filters: str, where: str) -> Any:
+    """The one element of a list of objects whose fields equal ``filters`` (``a=1,b=x``)."""
+    pairs = [item.partition("=") for item in filters.split(",") if item]
+    if not pairs or any(not sep for _, sep, _ in pairs):
+        raise FigureError(f"{where}: bad element filter '[{filters}]'")
+    matches = [
+        x
+        for x in items
+        if isinstance(x, dict) and all(k in x and _same(str(x[k]), unquote(v)) for k, _, v in pairs)
+    ]
+    if len(matches) != 1:
+        raise FigureError(f"{where}: {len(matches)} elements match '[{filters}]', need one")
+    return matches[0]
 
 
 def _number(cell: str) -> Any:
