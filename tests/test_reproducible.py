@@ -11,6 +11,7 @@ runs differ (the CPU's math kernels) and how far.
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from gompst.cell.collection import CellLift
-from gompst.config import load_params, settings
+from gompst.config import REPO_ROOT, load_params, settings
 from gompst.data.collect import CollectConfig, collect
 from gompst.experiments.cases import build_cases
 from gompst.experiments.evaluate import evaluate_all, evaluation_tasks
@@ -75,6 +76,12 @@ def _trajectory_content(path: str) -> tuple[dict[str, np.ndarray], dict]:
 
 
 def test_plans_and_trials_are_identical_with_one_or_two_workers(cfg, tmp_path):
+    # GOMP-FIT's models file from the committed results (the analytic stage's output is a DVC
+    # output under data/, absent from a fresh clone; the results copy is the same file)
+    analytic = tmp_path / "analytic"
+    analytic.mkdir()
+    shutil.copy(REPO_ROOT / "results" / "paper" / "models" / "analytic.json", analytic)
+    cfg = OmegaConf.merge(cfg, {"paths": {"analytic": str(analytic)}})
     cases = build_cases(cfg)
     # baselines whose models are committed files (results/): J-GOMP on one problem, multimodal
     # GOMP-FIT on two problems at two masses; each executed at two masses
