@@ -26,7 +26,7 @@ $(BIN)/python:
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(MAKE) --no-print-directory system-packages
 	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[dev,media]'
+	$(BIN)/pip install --quiet -e '.[dev,media,ur]'
 	touch $(STAMP)
 
 system-packages:
@@ -46,7 +46,7 @@ install: $(STAMP)
 # The optional Ray backend (pyproject extra `ray`): tests need it (the local-vs-Ray identity
 # test), `make reproduce` does not.
 $(RAY_STAMP): $(STAMP)
-	$(BIN)/pip install --quiet -e '.[dev,media,ray]'
+	$(BIN)/pip install --quiet -e '.[dev,media,ur,ray]'
 	touch $(RAY_STAMP)
 
 install-ray: $(RAY_STAMP)

@@ -45,6 +45,12 @@ class PressureSensor:
             self.count += 1
             self.next_time = self.phase + self.count * self.period
 
+    def latest(self) -> tuple[float, float] | None:
+        """The newest reading (time s, absolute pressure Pa), None before the first."""
+        if not self.times:
+            return None
+        return self.times[-1], self.values[-1]
+
     def readings(self) -> tuple[np.ndarray, np.ndarray]:
         """(timestamps (K,) s, absolute pressure (K,) Pa)."""
         return np.asarray(self.times, dtype=float), np.asarray(self.values, dtype=float)
