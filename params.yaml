@@ -430,6 +430,43 @@ ray:
   max_workers: null
   max_retries: 1
   runtime_env: {}
+hardware:
+  robot_ip: ''
+  controller_hz: 125
+  servo:
+    speed_rad_s: 0.5
+    acceleration_rad_s2: 0.5
+    lookahead_s: 0.05
+    gain: 500.0
+  vacuum:
+    digital_output: 0
+    steady_window_s: 0.2
+    steady_tolerance_kpa: 1.0
+    min_vacuum_kpa: 5.0
+    timeout_s: 5.0
+    release_s: 0.5
+  pressure:
+    port: /dev/ttyACM0
+    baud: 115200
+    timeout_s: 0.5
+    reconnect_s: 2.0
+  payload:
+    gripper_mass_kg: 0.6
+    gripper_cog_m:
+    - 0.0
+    - 0.0
+    - 0.05
+  speed_scaling_tolerance: 0.001
+  start_tolerance_rad: 0.01
+  move_to_start:
+    speed_rad_s: 0.3
+    acceleration_rad_s2: 0.5
+  limit_tolerance: 0.02
+  pre_motion_s: 0.3
+  lift:
+    lower_a_max: 1.0
+    lower_j_max: 10.0
+  after_drop: ask
 experiment_name: paper
 experiment:
   regimes:
@@ -458,6 +495,7 @@ experiment:
   - h: 6
     d_safe: 0.95
   trials: 5
+  cell_backend: virtual
   workers: 2
   backend: local
   seed: 20230601

@@ -16,6 +16,7 @@ defaults:
   - problem: paper
   - media: default
   - ray: default
+  - hardware: ur
   - experiment: paper
   - _self_
 

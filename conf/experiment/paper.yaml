@@ -22,6 +22,10 @@ experiment:
     - {h: 6, d_safe: 0.50}
     - {h: 6, d_safe: 0.95}
   trials: 5                                 # executions per trajectory in the cell (paper: 5)
+  # Robot of collect/evaluate: `virtual` (the MuJoCo cell) or `ur` (a real UR arm through ur_rtde,
+  # conf/hardware/ur.yaml, docs/hardware.md; one arm: workers must be 1). Not experiment.backend,
+  # which chooses where the work runs.
+  cell_backend: virtual
   workers: 2                                # planning / evaluation processes (spawn)
   backend: local                            # where batches run: local (processes) | ray (the `ray` group)
   seed: ${seed}

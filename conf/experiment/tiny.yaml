@@ -11,6 +11,10 @@ experiment:
   baselines: [jgomp, gompfit-unimodal, gompfit-multimodal]
   gompst_variants: []
   trials: 2
+  # Robot of collect/evaluate: `virtual` (the MuJoCo cell) or `ur` (a real UR arm through ur_rtde,
+  # conf/hardware/ur.yaml, docs/hardware.md; one arm: workers must be 1). Not experiment.backend,
+  # which chooses where the work runs.
+  cell_backend: virtual
   workers: 2
   backend: local
   seed: ${seed}

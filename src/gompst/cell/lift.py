@@ -225,12 +225,18 @@ class LiftRunner:
             joint_limited = np.where(slope > 0, 0.95 * self.robot.qd_max / slope, np.inf)
         return float(min(self.cell.lift.v_max_m_s, joint_limited.min()))
 
-    def setpoints(self, request: LiftRequest) -> Setpoints:
+    def setpoints(
+        self, request: LiftRequest, period_s: float | None = None, *, lower: bool = False
+    ) -> Setpoints:
+        """The lift's joint setpoints at ``period_s`` (default: the cell's command period);
+        ``lower``: the same path downwards (top to start), timed with the request's limits."""
         geo = self.cell.lift
-        period = self.cell.command_period_s
+        period = self.cell.command_period_s if period_s is None else float(period_s)
         path = self.joint_path(request.grasp_angle_deg)
         v_max = self.path_speed_limit(request.grasp_angle_deg)
         s, sd, sdd = ruckig_profile(geo.height_m, v_max, request.a_max, request.j_max, period)
+        if lower:
+            s, sd, sdd = geo.height_m - s, -sd, -sdd
         q = path(s)
         dq = path(s, 1)
         ddq = path(s, 2)
