@@ -120,6 +120,7 @@ stages:
     do:
       cmd: python stages/collect.py --regime ${item}
       deps:
+        - src/gompst/hardware
         - stages/collect.py
         - src/gompst/config.py
         - src/gompst/inputfiles.py
@@ -133,6 +134,8 @@ stages:
         - src/gompst/cell
         - src/gompst/robot
       params:
+        - experiment.cell_backend
+        - hardware
         - collect
         - cells.${item}
         - robot
@@ -474,6 +477,12 @@ stages:
     do:
       cmd: python stages/evaluate.py --regime ${item}
       deps:
+        - src/gompst/hardware
+        - src/gompst/data/augment.py
+        - src/gompst/data/collect.py
+        - src/gompst/data/ingest.py
+        - src/gompst/data/label.py
+        - src/gompst/robot/specific_force.py
         - stages/evaluate.py
         - src/gompst/config.py
         - src/gompst/inputfiles.py
@@ -494,6 +503,8 @@ stages:
         - data/${item}/plans/table
         - data/${item}/plans/table.csv
       params:
+        - experiment.cell_backend
+        - hardware
         - experiment.problems
         - experiment.masses_kg
         - experiment.baselines

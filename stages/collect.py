@@ -1,5 +1,8 @@
 """DVC stage ``collect``: the boundary search in the virtual cell → ``data/raw/`` raw logs.
 
+``experiment.cell_backend: ur`` runs it on a UR arm instead (:class:`gompst.hardware.collection.
+URLift`, docs/hardware.md).
+
 Reads ``params.yaml`` (``collect``, ``cell``, ``robot``, ``gripper``, ``object``,
 ``label.detector``, ``paths``; where the walks run: ``experiment.backend``, ``ray``); writes
 one raw-log folder per lift under ``<paths.raw>`` (the folder is replaced as a whole,
@@ -20,6 +23,7 @@ from omegaconf import OmegaConf
 from gompst.cell.collection import CellLift
 from gompst.config import HEADLINE, get, load_params, settings
 from gompst.data.collect import CollectConfig, collect_and_record, plot_grid
+from gompst.hardware.collection import URLift, cell_backend
 from gompst.io import atomic_directory, atomic_path, atomic_write_json
 from gompst.parallel import backend_from_config
 
@@ -43,13 +47,17 @@ def main(argv: list[str] | None = None) -> int:
     plain = OmegaConf.to_container(params, resolve=True)
     raw_root = Path(get(params, "paths.raw", str))
     results = Path(get(params, "paths.results", str)) / "data"
+    if cell_backend(params) == "ur":  # the real arm (docs/hardware.md): one arm, one worker
+        if cfg.workers != 1 or get(params, "experiment.backend", str) != "local":
+            raise SystemExit(
+                "experiment.cell_backend: ur needs collect.workers: 1 and experiment.backend: "
+                "local (one arm)"
+            )
+        lift_fn = URLift(plain)  # type: ignore[arg-type]
+    else:
+        lift_fn = CellLift(plain)  # type: ignore[arg-type]
     with atomic_directory(raw_root) as tmp:
-        lifts, grid, summary = collect_and_record(
-            cfg,
-            tmp,
-            CellLift(plain),  # type: ignore[arg-type]
-            backend=backend,
-        )
+        lifts, grid, summary = collect_and_record(cfg, tmp, lift_fn, backend=backend)
     with atomic_path(get(params, "paths.collect_table", str)) as tmp_csv:
         lifts.to_csv(tmp_csv, index=False)
     with atomic_path(results / "collect_grid.csv") as tmp_csv:

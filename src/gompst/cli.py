@@ -7,7 +7,8 @@ option is parsed strictly (ASCII decimal, finite) and range-checked when the com
 parsed (:data:`OPTION_RANGES`), and every output path is checked before any work starts. An
 unexpected internal error exits 1 with the JSON line and a one-line message (the traceback with
 ``--verbose``). The subcommands live next to the library code they drive
-(``gompst.planner.commands``, ``gompst.cell.commands``) and register themselves here.
+(``gompst.planner.commands``, ``gompst.cell.commands``, ``gompst.hardware.commands``) and
+register themselves here.
 """
 
 from __future__ import annotations
@@ -225,7 +226,8 @@ def load_problem_or_bad_input(path: Path | str):
 
 
 # Subcommand modules, imported lazily so `gompst --help` stays fast.
-SUBCOMMAND_MODULES = ("gompst.planner.commands", "gompst.cell.commands")
+# gompst.hardware.commands extends the cell's lift/execute (--backend ur): after the cell's.
+SUBCOMMAND_MODULES = ("gompst.planner.commands", "gompst.cell.commands", "gompst.hardware.commands")
 
 
 def build_parser() -> argparse.ArgumentParser:

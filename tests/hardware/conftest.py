@@ -13,7 +13,6 @@ from gompst.hardware.session import hardware_settings, open_ur_cell
 from gompst.robot.model import load_robot_from_params
 
 
-
 @pytest.fixture(scope="session")
 def hw_params():
     return regime_view(compose_params(), "paper")
@@ -33,7 +32,9 @@ def hw_runner(hw_robot, hw_params) -> LiftRunner:
 def hw_settings(hw_params):
     cfg = hardware_settings(hw_params, "simulated")
     # a quicker lowering than the lab's (not recorded; keeps the tests short)
-    return dataclasses.replace(cfg, lift=dataclasses.replace(cfg.lift, lower_a_max=2.0, lower_j_max=30.0))
+    return dataclasses.replace(
+        cfg, lift=dataclasses.replace(cfg.lift, lower_a_max=2.0, lower_j_max=30.0)
+    )
 
 
 @pytest.fixture

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from gompst.cell.lift import LiftRequest
 from gompst.data.rawlog import read_raw_log
 from gompst.hardware.runs import run_lift
 from gompst.hardware.ur import (
@@ -17,8 +18,6 @@ from gompst.hardware.ur import (
     HardwareInputError,
     RunAborted,
 )
-
-from gompst.cell.lift import LiftRequest
 
 #: a top-down 1.3 kg lift the paper cell holds, and a 45° 1.5 kg one it drops
 HOLD = LiftRequest(1.3, 0.0, 2.0, 20.0, 2)
@@ -39,7 +38,10 @@ def test_real_ur_rtde_classes_have_every_method_the_backend_calls():
         assert not missing, f"{cls.__name__} lacks {missing}"
     # servoJ takes (q, speed, acceleration, time, lookahead_time, gain), as the backend passes
     doc = rtde_control.RTDEControlInterface.servoJ.__doc__
-    assert doc.startswith("servoJ(self: rtde_control.RTDEControlInterface, arg0: list[float], arg1: float, arg2: float, arg3: float, arg4: float, arg5: float) -> bool")
+    assert doc.startswith(
+        "servoJ(self: rtde_control.RTDEControlInterface, arg0: list[float], arg1: float, "
+        "arg2: float, arg3: float, arg4: float, arg5: float) -> bool"
+    )
 
 
 @pytest.mark.parametrize(("request_", "dropped"), [(HOLD, False), (DROP, True)])
@@ -63,7 +65,9 @@ def test_lift_on_the_simulated_ur_agrees_with_the_cell(
     # the sequence: vacuum on, lift, hold, lower, vacuum off; payload = gripper + block
     ur = sim.simulated
     assert [lvl for _, lvl in ur.calls.digital_out] == [True, False]
-    assert ur.calls.payloads[0][0] == pytest.approx(sim.cell.settings.payload.gripper_mass_kg + request_.mass_kg)
+    assert ur.calls.payloads[0][0] == pytest.approx(
+        sim.cell.settings.payload.gripper_mass_kg + request_.mass_kg
+    )
     assert not ur.holding_block
     # joints recorded at the controller period on the controller clock
     t = raw.joints["timestamp"].to_numpy()
@@ -94,11 +98,16 @@ def test_logs_of_the_hardware_path_are_ingested_and_labelled_like_the_cells(
     det_cell = tables["cell"][0]
     assert det_ur.loc[HOLD.lift_id, "failed"] == det_cell.loc[HOLD.lift_id, "failed"] == False  # noqa: E712
     assert det_ur.loc[DROP.lift_id, "failed"] == det_cell.loc[DROP.lift_id, "failed"] == True  # noqa: E712
-    assert det_ur.loc[DROP.lift_id, "t_loss_s"] == pytest.approx(det_cell.loc[DROP.lift_id, "t_loss_s"], abs=0.06)
+    assert det_ur.loc[DROP.lift_id, "t_loss_s"] == pytest.approx(
+        det_cell.loc[DROP.lift_id, "t_loss_s"], abs=0.06
+    )
     drop = samples[samples["lift_id"] == DROP.lift_id]
     s = drop[["s_x", "s_y", "s_z"]].to_numpy()
-    _, labels, _ = lift_windows(drop["t_s"].to_numpy(), s, 6, 0.024, det_ur.loc[DROP.lift_id, "t_loss_s"])
-    assert labels.min() == 0 and labels.max() == 1
+    _, labels, _ = lift_windows(
+        drop["t_s"].to_numpy(), s, 6, 0.024, det_ur.loc[DROP.lift_id, "t_loss_s"]
+    )
+    assert labels.min() == 0
+    assert labels.max() == 1
 
 
 def test_dry_run_moves_nothing(open_sim, hw_runner):
@@ -108,8 +117,11 @@ def test_dry_run_moves_nothing(open_sim, hw_runner):
     ur = sim.simulated
     assert result.status == "dry_run"
     assert result.plan.describe()["setpoints"] == result.plan.setpoints.q.shape[0]
-    assert ur.calls.servoj == 0 and not ur.calls.digital_out and not ur.calls.payloads
-    assert ur.calls.movej == [] and ur.time_s == 0.0
+    assert ur.calls.servoj == 0
+    assert not ur.calls.digital_out
+    assert not ur.calls.payloads
+    assert ur.calls.movej == []
+    assert ur.time_s == 0.0
     assert np.array_equal(ur.q, q_before)
 
 
@@ -118,7 +130,8 @@ def test_start_mismatch_refused_without_the_flag_and_moved_with_it(tmp_path, ope
     sim = open_sim(HOLD, start_offset=offset)
     with pytest.raises(HardwareInputError, match="--move-to-start"):
         run_lift(sim.cell, hw_runner, HOLD, tmp_path)
-    assert sim.simulated.calls.servoj == 0 and sim.simulated.calls.movej == []
+    assert sim.simulated.calls.servoj == 0
+    assert sim.simulated.calls.movej == []
     sim = open_sim(HOLD, start_offset=offset)
     result = run_lift(sim.cell, hw_runner, HOLD, tmp_path, move_to_start=True)
     assert len(sim.simulated.calls.movej) == 1
@@ -136,7 +149,7 @@ def test_limit_violation_on_resampled_setpoints_is_refused(open_sim, hw_runner):
 def test_speed_slider_below_100_percent_refuses_the_run(open_sim, hw_runner):
     sim = open_sim(HOLD)
     sim.simulated.speed_scaling = 0.8
-    with pytest.raises(HardwareInputError, match="speed slider at 80.0 %"):
+    with pytest.raises(HardwareInputError, match=r"speed slider at 80\.0 %"):
         run_lift(sim.cell, hw_runner, HOLD, None)
     assert sim.simulated.calls.servoj == 0
 
@@ -162,7 +175,8 @@ def test_abort_during_motion_ends_cleanly_with_a_complete_log(
         run_lift(sim.cell, hw_runner, HOLD, tmp_path)
     assert info.value.kind == kind
     if fault != "disconnect":  # on a dead link servoStop/stopScript cannot reach the arm
-        assert ur.calls.servo_stops >= 1 and ur.calls.script_stops == 1
+        assert ur.calls.servo_stops >= 1
+        assert ur.calls.script_stops == 1
     assert ur.holding_block, "an abort leaves the vacuum on"
     # nothing in the data folder; a complete log marked aborted beside it
     assert [p.name for p in tmp_path.iterdir()] == [ABORTED_DIR]
@@ -173,6 +187,7 @@ def test_abort_during_motion_ends_cleanly_with_a_complete_log(
     assert meta["extra"]["abort_message"]
     joints = (log_dir / "joints.csv").read_text().splitlines()
     assert joints[0].startswith("timestamp,actual_q_0")
-    assert len(joints) > 10 and all(len(r.split(",")) == 13 for r in joints)
+    assert len(joints) > 10
+    assert all(len(r.split(",")) == 13 for r in joints)
     assert (log_dir / "pressure.csv").read_text().startswith("timestamp,p_kpa\n")
     assert not list(log_dir.parent.glob(".*tmp*"))

@@ -82,7 +82,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--regime", default=None, help=REGIME_HELP)
     add_video_arguments(p)
-    add_backend_arguments(p)
     p.set_defaults(handler=run_lift_command)
 
     e = subparsers.add_parser(
@@ -104,36 +103,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     e.add_argument("--regime", default=None, help=REGIME_HELP)
     add_video_arguments(e, execute=True)
-    add_backend_arguments(e)
-    e.add_argument(
-        "--log-dir", type=path_option, default=None, help="--backend ur: write raw logs under DIR"
-    )
     e.set_defaults(handler=run_execute)
-
-
-def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--backend virtual|ur``, ``--robot-ip``, ``--dry-run``, ``--move-to-start``
-    (:mod:`gompst.hardware.commands`, docs/hardware.md)."""
-    parser.add_argument(
-        "--backend",
-        choices=("virtual", "ur"),
-        default="virtual",
-        help="virtual: the MuJoCo cell; ur: a UR arm through ur_rtde (docs/hardware.md)",
-    )
-    parser.add_argument(
-        "--robot-ip",
-        default=None,
-        help="--backend ur: the controller's IP (default hardware.robot_ip); 'simulated': the "
-        "simulated UR over the virtual cell",
-    )
-    parser.add_argument(
-        "--dry-run", action="store_true", help="--backend ur: check and print, move nothing"
-    )
-    parser.add_argument(
-        "--move-to-start",
-        action="store_true",
-        help="--backend ur: moveJ to the start if the arm is not there (else the run stops)",
-    )
 
 
 def _robot(params):
@@ -146,30 +116,9 @@ def _robot(params):
         raise BadInput(str(exc)) from None
 
 
-def _check_backend(args: argparse.Namespace) -> bool:
-    """True for ``--backend ur``; the hardware-only options need it."""
-    if args.backend == "ur":
-        if args.video is not None:
-            raise BadInput("--video needs --backend virtual (the cell renders its own physics)")
-        return True
-    for flag, value in (
-        ("--robot-ip", args.robot_ip),
-        ("--dry-run", args.dry_run or None),
-        ("--move-to-start", args.move_to_start or None),
-    ):
-        if value is not None:
-            raise BadInput(f"{flag} needs --backend ur")
-    return False
-
-
 def run_lift_command(args: argparse.Namespace) -> CommandResult:
     from gompst.cell.lift import CellInputError, LiftRequest, LiftRunner
     from gompst.config import ConfigError
-
-    if _check_backend(args):
-        from gompst.hardware.commands import run_lift_ur
-
-        return run_lift_ur(args)
 
     if args.log_dir is not None:
         check_output_dir(args.log_dir, "--log-dir")
@@ -212,12 +161,6 @@ def run_execute(args: argparse.Namespace) -> CommandResult:
     from gompst.config import ConfigError
     from gompst.planner.trajectory import Trajectory, TrajectoryFileError
 
-    if _check_backend(args):
-        from gompst.hardware.commands import run_execute_ur
-
-        return run_execute_ur(args)
-    if args.log_dir is not None:
-        raise BadInput("--log-dir of gompst execute needs --backend ur")
     check_video_arguments(args, args.trials)
     params = load_params_or_bad_input(args.params, CELL_PARAM_GROUPS, args.regime)
     problem = load_problem_or_bad_input(args.problem)

@@ -67,9 +67,11 @@ def _outcome_name(outcome: Any) -> str:
 def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalContext) -> list[Row]:
     """Execute one trajectory ``context.trials`` times; one row per trial."""
     from gompst.cell.executor import execute
+    from gompst.hardware.collection import cell_backend, execute_on_ur
     from gompst.planner.trajectory import Trajectory
     from gompst.problem import load_problem
 
+    executor = execute_on_ur if cell_backend(cfg) == "ur" else execute
     case = task.case
     seed = case.seed(context.base_seed)
     base: Row = {
@@ -82,7 +84,7 @@ def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalCont
     try:
         traj = Trajectory.load(task.trajectory)
         problem = load_problem(problem_path(cfg, case.problem))
-        results = execute(
+        results = executor(
             traj,
             robot=robot,
             problem=problem,
@@ -173,10 +175,21 @@ def evaluate_all(
     tasks: list[EvalTask], cfg: DictConfig, trials: int, base_seed: int, workers: int
 ) -> pd.DataFrame:
     """Execute all ``tasks`` on the backend of ``experiment.backend`` (``local``: ``workers``
-    processes); the trials table sorted by case and trial. Raises
+    processes); the trials table sorted by case and trial. On the arm
+    (``experiment.cell_backend: ur``) ``workers`` must be 1 and the backend local. Raises
     :class:`gompst.config.ConfigError` for bad backend settings and
     :class:`gompst.parallel.raycluster.ClusterError` for an unusable Ray cluster (before any
     case)."""
+    from gompst.config import ConfigError, get
+    from gompst.hardware.collection import cell_backend
+
+    if cell_backend(cfg) == "ur" and (
+        workers != 1 or get(cfg, "experiment.backend", str) != "local"
+    ):
+        raise ConfigError(
+            "config key 'experiment.workers' must be 1 and 'experiment.backend' local with "
+            "cell_backend: ur (one arm)"
+        )
     backend = backend_from_config(cfg, workers)
     context = EvalContext(
         params=OmegaConf.to_container(cfg, resolve=True),  # type: ignore[arg-type]

@@ -22,10 +22,66 @@ from gompst.cli import (
     check_output_dir,
     load_params_or_bad_input,
     load_problem_or_bad_input,
+    path_option,
 )
 
 EXIT_ABORTED = 4
 HARDWARE_PARAM_GROUPS = ("robot", "gripper", "object", "cell", "hardware", "label")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``--backend virtual|ur``, ``--robot-ip``, ``--dry-run``, ``--move-to-start`` (and
+    ``execute --log-dir``) to the cell's ``lift`` and ``execute`` (registered before this), and
+    route ``--backend ur`` here."""
+    for name, run_ur in (("lift", run_lift_ur), ("execute", run_execute_ur)):
+        parser = subparsers.choices[name]
+        parser.add_argument(
+            "--backend",
+            choices=("virtual", "ur"),
+            default="virtual",
+            help="virtual: the MuJoCo cell; ur: a UR arm through ur_rtde (docs/hardware.md)",
+        )
+        parser.add_argument(
+            "--robot-ip",
+            default=None,
+            help="--backend ur: the controller's IP (default hardware.robot_ip); 'simulated': "
+            "the simulated UR over the virtual cell",
+        )
+        parser.add_argument(
+            "--dry-run", action="store_true", help="--backend ur: check and print, move nothing"
+        )
+        parser.add_argument(
+            "--move-to-start",
+            action="store_true",
+            help="--backend ur: moveJ to the start if the arm is not there (else the run stops)",
+        )
+        if name == "execute":
+            parser.add_argument(
+                "--log-dir",
+                type=path_option,
+                default=None,
+                help="--backend ur: write each trial's raw log under DIR",
+            )
+        parser.set_defaults(handler=_dispatch(parser.get_default("handler"), run_ur))
+
+
+def _dispatch(run_virtual: Any, run_ur: Any) -> Any:
+    def handler(args: argparse.Namespace) -> CommandResult:
+        if args.backend == "ur":
+            if args.video is not None:
+                raise BadInput("--video needs --backend virtual (the cell renders its physics)")
+            return run_ur(args)
+        for flag, given in (
+            ("--robot-ip", args.robot_ip is not None),
+            ("--dry-run", args.dry_run),
+            ("--move-to-start", args.move_to_start),
+            ("--log-dir", args.command == "execute" and args.log_dir is not None),
+        ):
+            if given:
+                raise BadInput(f"{flag} needs --backend ur")
+        return run_virtual(args)
+
+    return handler
 
 
 def _setup(args: argparse.Namespace) -> tuple[Any, Any, Any]:

@@ -19,6 +19,7 @@ conversion time (~5 ms) is the constant lead documented in docs/hardware.md.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import re
 import threading
@@ -161,14 +162,14 @@ class SerialPressure:
         try:
             self._serial = serial.Serial(self.port, self.baud, timeout=0.05)
         except (serial.SerialException, OSError) as exc:
-            raise PressureSourceError(f"pressure sensor on {self.port}: cannot open: {exc}") from None
+            raise PressureSourceError(
+                f"pressure sensor on {self.port}: cannot open: {exc}"
+            ) from None
 
     def _close_port(self) -> None:
         if self._serial is not None:
-            try:
+            with contextlib.suppress(OSError):
                 self._serial.close()
-            except OSError:
-                pass
             self._serial = None
 
     def _reopen(self) -> bool:

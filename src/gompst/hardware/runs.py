@@ -159,7 +159,11 @@ def _lower_and_release(cell: URCell, lower_q: np.ndarray | None) -> None:
     if lower_q is not None:
         cell.stream(lower_q, None)
     cell.vacuum_off()
-    cell.hold(lower_q[-1] if lower_q is not None else cell.receive.getActualQ(), cell.settings.vacuum.release_s, None)
+    cell.hold(
+        lower_q[-1] if lower_q is not None else cell.receive.getActualQ(),
+        cell.settings.vacuum.release_s,
+        None,
+    )
     cell.stop_servo()
 
 

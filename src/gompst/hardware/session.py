@@ -8,11 +8,10 @@ pressure sensor of ``hardware.pressure``.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
-
-import logging
 
 import numpy as np
 

@@ -84,7 +84,9 @@ class PayloadSettings:
 
     def __post_init__(self) -> None:
         if not 0 <= self.gripper_mass_kg <= 5.0:
-            raise ValueError(f"'payload.gripper_mass_kg' must be in [0, 5], got {self.gripper_mass_kg}")
+            raise ValueError(
+                f"'payload.gripper_mass_kg' must be in [0, 5], got {self.gripper_mass_kg}"
+            )
         if len(self.gripper_cog_m) != 3:
             raise ValueError("'payload.gripper_cog_m' must be [x, y, z]")
 
@@ -146,7 +148,9 @@ class URSettings:
         if self.pre_motion_s < 0:
             raise ValueError("'pre_motion_s' must be >= 0")
         if self.after_drop not in AFTER_DROP:
-            raise ValueError(f"'after_drop' must be one of {list(AFTER_DROP)}, got {self.after_drop!r}")
+            raise ValueError(
+                f"'after_drop' must be one of {list(AFTER_DROP)}, got {self.after_drop!r}"
+            )
 
     @property
     def period_s(self) -> float:

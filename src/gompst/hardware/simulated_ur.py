@@ -216,7 +216,7 @@ class SimulatedUR:
         else:
             v = speed
             total = dist / speed + t_acc
-        n = int(math.ceil(total / self.period_s))
+        n = math.ceil(total / self.period_s)
         for k in range(1, n + 1):
             t = min(k * self.period_s, total)
             if t < t_acc:
@@ -274,17 +274,17 @@ class SimulatedControl:
     def __init__(self, ur: SimulatedUR) -> None:
         self.ur = ur
 
-    def initPeriod(self) -> dt.timedelta:  # noqa: N802 (ur_rtde's names)
+    def initPeriod(self) -> dt.timedelta:
         self.ur.require_link()
         return dt.timedelta(seconds=self.ur.time_s)
 
-    def waitPeriod(self, t_cycle_start: dt.timedelta) -> None:  # noqa: N802
+    def waitPeriod(self, t_cycle_start: dt.timedelta) -> None:
         ur = self.ur
         end = t_cycle_start.total_seconds() + ur.period_s
         if end > ur.time_s:
             ur.advance(end - ur.time_s)
 
-    def servoJ(  # noqa: N802
+    def servoJ(
         self,
         q: list[float],
         speed: float,
@@ -307,34 +307,38 @@ class SimulatedControl:
         self.ur.calls.servoj += 1
         return self.ur.servo_target(np.asarray(q, dtype=float))
 
-    def servoStop(self, a: float = 10.0) -> bool:  # noqa: N802
+    def servoStop(self, a: float = 10.0) -> bool:
         self.ur.require_link()
         self.ur.calls.servo_stops += 1
         self.ur._targets, self.ur._target_t = [self.ur.q], [self.ur.time_s]
         return True
 
-    def stopScript(self) -> None:  # noqa: N802
+    def stopScript(self) -> None:
         self.ur.require_link()
         self.ur.calls.script_stops += 1
         self.ur.script_running = False
 
-    def moveJ(  # noqa: N802
-        self, q: list[float], speed: float = 1.05, acceleration: float = 1.4, asynchronous: bool = False
+    def moveJ(
+        self,
+        q: list[float],
+        speed: float = 1.05,
+        acceleration: float = 1.4,
+        asynchronous: bool = False,
     ) -> bool:
         self.ur.require_link()
         self.ur.calls.movej.append(list(q))
         return self.ur.move_joints(np.asarray(q, dtype=float), speed, acceleration)
 
-    def setPayload(self, mass: float, cog: list[float]) -> bool:  # noqa: N802
+    def setPayload(self, mass: float, cog: list[float]) -> bool:
         self.ur.require_link()
         self.ur.calls.payloads.append((float(mass), list(cog)))
         self.ur.payload = (float(mass), list(cog))
         return True
 
-    def isConnected(self) -> bool:  # noqa: N802
+    def isConnected(self) -> bool:
         return self.ur.connected
 
-    def isProgramRunning(self) -> bool:  # noqa: N802
+    def isProgramRunning(self) -> bool:
         return self.ur.script_running
 
     def disconnect(self) -> None:
@@ -347,35 +351,35 @@ class SimulatedReceive:
     def __init__(self, ur: SimulatedUR) -> None:
         self.ur = ur
 
-    def getActualQ(self) -> list[float]:  # noqa: N802
+    def getActualQ(self) -> list[float]:
         self.ur.require_link()
         return [float(v) for v in self.ur.q]
 
-    def getActualQd(self) -> list[float]:  # noqa: N802
+    def getActualQd(self) -> list[float]:
         self.ur.require_link()
         return [float(v) for v in self.ur.qd]
 
-    def getTimestamp(self) -> float:  # noqa: N802
+    def getTimestamp(self) -> float:
         self.ur.require_link()
         return float(self.ur.time_s)
 
-    def getSpeedScaling(self) -> float:  # noqa: N802
+    def getSpeedScaling(self) -> float:
         self.ur.require_link()
         return float(self.ur.speed_scaling)
 
-    def getSafetyMode(self) -> int:  # noqa: N802
+    def getSafetyMode(self) -> int:
         self.ur.require_link()
         return SAFETY_MODES[self.ur.safety]
 
-    def isProtectiveStopped(self) -> bool:  # noqa: N802
+    def isProtectiveStopped(self) -> bool:
         self.ur.require_link()
         return self.ur.safety == "protective_stop"
 
-    def isEmergencyStopped(self) -> bool:  # noqa: N802
+    def isEmergencyStopped(self) -> bool:
         self.ur.require_link()
         return self.ur.safety == "emergency_stop"
 
-    def isConnected(self) -> bool:  # noqa: N802
+    def isConnected(self) -> bool:
         return self.ur.connected
 
     def disconnect(self) -> None:
@@ -388,7 +392,7 @@ class SimulatedIO:
     def __init__(self, ur: SimulatedUR) -> None:
         self.ur = ur
 
-    def setStandardDigitalOut(self, output_id: int, signal_level: bool) -> bool:  # noqa: N802
+    def setStandardDigitalOut(self, output_id: int, signal_level: bool) -> bool:
         self.ur.require_link()
         self.ur.calls.digital_out.append((int(output_id), bool(signal_level)))
         if int(output_id) == self.ur.vacuum_output:

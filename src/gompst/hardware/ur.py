@@ -308,7 +308,9 @@ class URCell:
                 raise RunAborted("speed_scaling", message)
             raise error(message)
 
-    def prepare(self, sp: Setpoints, mass_kg: float, move_to_start: bool, dry_run: bool) -> MotionPlan:
+    def prepare(
+        self, sp: Setpoints, mass_kg: float, move_to_start: bool, dry_run: bool
+    ) -> MotionPlan:
         """Every check before motion (module docstring); then (not ``dry_run``) the moveJ to
         the start if allowed and needed, and the payload. Raises :class:`HardwareInputError`."""
         if abs(sp.period_s - self.period_s) > 1e-12:
@@ -327,12 +329,16 @@ class URCell:
                 f"{self.settings.start_tolerance_rad} rad): move it there or pass --move-to-start"
             )
         mass, cog = self.payload(mass_kg)
-        plan = MotionPlan(sp, error, move_to_start and error > self.settings.start_tolerance_rad, mass, cog)
+        plan = MotionPlan(
+            sp, error, move_to_start and error > self.settings.start_tolerance_rad, mass, cog
+        )
         if dry_run:
             return plan
         if plan.move_to_start:
             mts = self.settings.move_to_start
-            if not self.control.moveJ(list(map(float, sp.q[0])), mts.speed_rad_s, mts.acceleration_rad_s2, False):
+            if not self.control.moveJ(
+                list(map(float, sp.q[0])), mts.speed_rad_s, mts.acceleration_rad_s2, False
+            ):
                 raise HardwareInputError("moveJ to the trajectory's start was rejected")
             actual = np.asarray(self.receive.getActualQ(), dtype=float)
             if np.max(np.abs(actual - sp.q[0])) > self.settings.start_tolerance_rad:
@@ -396,7 +402,7 @@ class URCell:
 
     def hold(self, q: np.ndarray, duration_s: float, rec: Recording | None) -> None:
         """Servo at ``q`` for ``duration_s`` (the servo keeps running, samples recorded)."""
-        n = max(int(round(duration_s / self.period_s)), 1)
+        n = max(round(duration_s / self.period_s), 1)
         self.stream(np.repeat(np.asarray(q, dtype=float)[None, :], n, axis=0), rec)
 
     def grasp(self, q: np.ndarray, rec: Recording) -> None:
@@ -512,7 +518,9 @@ class URCell:
         return joints, {"timestamp": tp, "p_kpa": pk}
 
 
-def write_aborted_log(cell: URCell, rec: Recording, exc: RunAborted, parent: Path, lift_id: str) -> Path:
+def write_aborted_log(
+    cell: URCell, rec: Recording, exc: RunAborted, parent: Path, lift_id: str
+) -> Path:
     """The recording of an aborted run as a complete raw-log folder ``parent/lift_id`` (meta,
     joints, pressure; written atomically), ``extra.aborted`` = ``exc.kind``."""
     import json
