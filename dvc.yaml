@@ -529,6 +529,11 @@ stages:
     do:
       cmd: python stages/report.py --regime ${item}
       deps:
+        - src/gompst/hardware
+        - src/gompst/data/augment.py
+        - src/gompst/data/collect.py
+        - src/gompst/data/ingest.py
+        - src/gompst/data/label.py
         - stages/report.py
         - src/gompst/cell/calibration.py
         - src/gompst/cell/executor.py
