@@ -63,6 +63,11 @@ def open_ur_cell(
     from gompst.hardware.pressure import SerialPressure
 
     detector = group(params, "label.detector", LossDetector)
+    obj = params["object"]
+    family = (
+        (float(obj["footprint_m"][0]), float(obj["footprint_m"][1])),
+        float(obj["density_kg_m3"]),
+    )
     if settings.robot_ip == SIMULATED:
         from gompst.hardware.simulated_ur import SimulatedUR
 
@@ -77,9 +82,13 @@ def open_ur_cell(
         )
         pressure = sim.pressure_source(settings.pressure.timeout_s)
         # nothing to re-place: switching the vacuum on grasps the block again
-        cell = URCell(settings, robot, sim.interfaces(), pressure, sim.clock, detector, log.info)
+        cell = URCell(
+            settings, robot, sim.interfaces(), pressure, sim.clock, detector, log.info, family
+        )
         return OpenCell(cell, sim)
     interfaces = factory(settings.robot_ip, settings.controller_hz)
     port = settings.pressure
     pressure = SerialPressure(port.port, port.baud, port.timeout_s, port.reconnect_s, monotonic)
-    return OpenCell(URCell(settings, robot, interfaces, pressure, monotonic, detector, operator))
+    return OpenCell(
+        URCell(settings, robot, interfaces, pressure, monotonic, detector, operator, family)
+    )

@@ -235,6 +235,8 @@ class URCell:
         clock: the backend's clock (s), used to align the pressure readings.
         detector: the suction-loss rule (``label.detector``), applied to the logged pressure.
         operator: shows a message and waits for the operator (re-place a block).
+        block_family: (footprint (x, y) m, density kg/m³) of the blocks (``conf/object``): the
+            block's centre of gravity for the payload.
     """
 
     def __init__(
@@ -246,8 +248,10 @@ class URCell:
         clock: Callable[[], float],
         detector: Any,
         operator: Callable[[str], Any] = input,
+        block_family: tuple[tuple[float, float], float] = ((0.100, 0.100), 7850.0),
     ) -> None:
         self.settings = settings
+        self.block_family = block_family
         self.robot = robot
         self.control, self.receive, self.io = interfaces.control, interfaces.receive, interfaces.io
         self.interfaces = interfaces
@@ -264,7 +268,8 @@ class URCell:
 
         grip = self.settings.payload
         tool_in_flange = self._tool_offset_m()
-        block = BlockSpec.steel(mass_kg, (0.1, 0.1), 7850.0)
+        footprint, density = self.block_family
+        block = BlockSpec.steel(mass_kg, footprint, density)
         block_cog = tool_in_flange + np.asarray(block.centre_in_tool)
         total = grip.gripper_mass_kg + mass_kg
         cog = (grip.gripper_mass_kg * np.asarray(grip.gripper_cog_m) + mass_kg * block_cog) / total
