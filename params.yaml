@@ -380,6 +380,18 @@ planner:
     - 0.5
     - 0.25
     lazy_trials: true
+  uod_toppra:
+    clearance_m: 0.05
+    clearance_step_m: 0.05
+    max_raises: 6
+    vertical_points: 2
+    check_samples: 240
+    gridpoints: 200
+    polytope_polar: 12
+    polytope_azimuths: 12
+    smoothing_step_s: 0.008
+    max_smoothing_s: 0.4
+    slow_down: 1.03
 problem:
   names:
   - transport_0.8m

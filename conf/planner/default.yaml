@@ -48,3 +48,15 @@ sqp:                           # trust region / l1 penalty (gompst.planner.sqp.S
   stop_when_feasible: true     # return at the first accepted iterate that satisfies every row
   backtrack_steps: [0.5, 0.25] # fractions of a rejected step tried before the trust box shrinks
   lazy_trials: true            # trial points: cheapest group first, stop once rejected (same steps)
+uod_toppra:                    # the practitioner's baseline (gompst.planner.uod_toppra, docs/planner.md)
+  clearance_m: 0.05            # traverse height: highest obstacle top + block height + this
+  clearance_step_m: 0.05       # ... raised by this while the spline path collides ...
+  max_raises: 6                # ... at most this many times
+  vertical_points: 2           # IK waypoints inside each vertical segment (lift, descent)
+  check_samples: 240           # configurations of the spline checked for collision
+  gridpoints: 200              # TOPP-RA path discretisation (intervals)
+  polytope_polar: 12           # suction polytope: meridian rays (15 deg) ...
+  polytope_azimuths: 12        # ... x points per ring: 216-240 faces, radial error 5 %
+  smoothing_step_s: 0.008      # jerk: box filter on the path parameter, width in these steps ...
+  max_smoothing_s: 0.4         # ... up to this
+  slow_down: 1.03              # time law x this per failed independent check

@@ -4,6 +4,10 @@
 - ``gompfit-unimodal``: ``‖s_t‖ ≤ a_fail`` (GOMP-FIT with the unimodal analytic model).
 - ``gompfit-multimodal``: ``‖s_t‖ ≤ p(θ_t)`` (GOMP-FIT, 4th-order polynomial of the load angle).
 - ``gompst``: the learned ``g_θ(s_{t−h+1..t}; m) ≤ d_safe`` (GOMP-ST, ``h`` from the model card).
+- ``uod-toppra``: not an SQP: the practitioner's up-over-down path timed by TOPP-RA under the joint
+  limits (:mod:`gompst.planner.uod_toppra`); no suction constraint.
+- ``uod-toppra-multimodal``: the same, TOPP-RA also under an inner polytope of the multimodal
+  model; its final check applies ``‖s_t‖ ≤ p(θ_t)`` like ``gompfit-multimodal``.
 
 The analytic models are read from the model files the ``analytic`` stage writes
 (``{paths.analytic}/{unimodal,multimodal}.json``), the learned one from ``{paths.models}/h{h}/
@@ -17,9 +21,24 @@ from pathlib import Path
 from gompst.constraints.base import TrajectoryConstraint
 from gompst.robot.model import RobotModel
 
-__all__ = ["PRESETS", "PresetError", "suction_constraint"]
+__all__ = ["ANALYTIC_PRESETS", "PRESETS", "UOD_PRESETS", "PresetError", "suction_constraint"]
 
-PRESETS = ("jgomp", "gompfit-unimodal", "gompfit-multimodal", "gompst")
+PRESETS = (
+    "jgomp",
+    "gompfit-unimodal",
+    "gompfit-multimodal",
+    "gompst",
+    "uod-toppra",
+    "uod-toppra-multimodal",
+)
+#: Presets timed by TOPP-RA along the up-over-down path instead of the SQP.
+UOD_PRESETS = ("uod-toppra", "uod-toppra-multimodal")
+#: Presets with an analytic suction model, and which of its fits each uses.
+ANALYTIC_PRESETS = {
+    "gompfit-unimodal": "unimodal",
+    "gompfit-multimodal": "multimodal",
+    "uod-toppra-multimodal": "multimodal",
+}
 
 
 class PresetError(ValueError):
@@ -36,16 +55,17 @@ def suction_constraint(
     t_step_s: float,
     datasheet=None,
 ) -> TrajectoryConstraint | None:
-    """The preset's suction constraint, or None for ``jgomp``.
+    """The preset's suction constraint, or None for ``jgomp`` and ``uod-toppra``.
 
-    GOMP-FIT without a model file: the analytic model is computed from ``datasheet`` (a
-    :class:`gompst.constraints.multimodal_model.SuctionDatasheet`) when one is given.
+    GOMP-FIT (and ``uod-toppra-multimodal``) without a model file: the analytic model is computed
+    from ``datasheet`` (a :class:`gompst.constraints.multimodal_model.SuctionDatasheet`) when one
+    is given.
     Raises :class:`PresetError` naming the field for a bad preset, a missing / unreadable model
     file, a model trained for another ``t_step_s``, a missing mass, or ``d_safe`` outside [0, 1).
     """
     if preset not in PRESETS:
         raise PresetError(f"planner: unknown preset '{preset}' (choose from {', '.join(PRESETS)})")
-    if preset == "jgomp":
+    if preset in ("jgomp", "uod-toppra"):
         return None
     if mass_kg is None or not mass_kg > 0:
         raise PresetError(f"planner '{preset}' needs a positive mass_kg, got {mass_kg}")
@@ -71,7 +91,7 @@ def suction_constraint(
             raise PresetError(str(exc)) from exc
     from gompst.constraints import analytic
 
-    kind = preset.removeprefix("gompfit-")
+    kind = ANALYTIC_PRESETS[preset]
     if model_path is None:
         if datasheet is None:
             raise PresetError(f"planner '{preset}' needs an analytic model file (--model)")

@@ -38,7 +38,13 @@ from gompst.planner.horizon import (
     scaled_estimate_start,
     search_horizon,
 )
-from gompst.planner.presets import PRESETS, PresetError, suction_constraint
+from gompst.planner.presets import (
+    ANALYTIC_PRESETS,
+    PRESETS,
+    UOD_PRESETS,
+    PresetError,
+    suction_constraint,
+)
 from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure, TransportQP
 from gompst.planner.settings import PlannerSettings
 from gompst.planner.sqp import SQPResult, constraint_columns, default_trust_scale, run_sqp
@@ -217,14 +223,83 @@ def plan(
 
     ``settings``: the ``planner`` config group (``gompst.config.settings(params, "planner",
     PlannerSettings)``); ``cache``: compiled QPs to reuse across plans (a fresh one if None);
-    ``extra_constraints``: additional :class:`TrajectoryConstraint` rows (e.g. user constraints).
+    ``extra_constraints``: additional :class:`TrajectoryConstraint` rows (e.g. user constraints;
+    not used by the ``uod-toppra*`` presets, which plan by :mod:`gompst.planner.uod_toppra`).
     Raises :class:`PlanInputError` for bad input; an infeasible problem is a result, not an
     error.
     """
     t0 = time.perf_counter()
     resolved = request.resolve(robot, settings)
+    if request.planner in UOD_PRESETS:
+        from gompst.planner.uod_toppra import plan_uod
+
+        return plan_uod(resolved, robot, settings, t0)
     session = PlanSession(resolved, robot, settings, cache or QPCache(), extra_constraints)
     return session.run(t0)
+
+
+def preset_suction_constraint(
+    request: PlanRequest, robot: RobotModel, t_step_s: float
+) -> TrajectoryConstraint | None:
+    """The request's suction constraint (:func:`gompst.planner.presets.suction_constraint`;
+    an analytic preset without a model file uses the datasheet of ``robot.gripper`` and the
+    problem's block). Raises :class:`PlanInputError` for bad preset inputs."""
+    datasheet = None
+    if request.planner in ANALYTIC_PRESETS and request.model_path is None:
+        from gompst.constraints.multimodal_model import SuctionDatasheet
+
+        datasheet = SuctionDatasheet.from_gripper(
+            robot.gripper, request.problem.footprint_m, request.problem.density_kg_m3
+        )
+    try:
+        return suction_constraint(
+            request.planner,
+            robot,
+            mass_kg=request.mass_kg,
+            model_path=request.model_path,
+            d_safe=request.d_safe,
+            t_step_s=t_step_s,
+            datasheet=datasheet,
+        )
+    except PresetError as exc:
+        raise PlanInputError(str(exc)) from exc
+
+
+def collision_constraint(
+    problem: Problem, robot: RobotModel, mass_kg: float | None, settings: PlannerSettings
+):
+    """The collision rows of the problem's obstacles, with the block of ``mass_kg`` held (None
+    when there are no obstacles, or when none is within reach of the arm: the collision model
+    then has no pairs)."""
+    if not problem.obstacles:
+        return None
+    from gompst.constraints.collision import CollisionConstraint
+
+    model = problem.collision_model(robot, mass_kg)
+    if not model.pair_names:  # every obstacle out of reach: nothing to keep a distance from
+        return None
+    return CollisionConstraint(model, settings.collision_margin_m, settings.pairs_per_waypoint)
+
+
+def rest_violation(
+    constraints: Sequence[TrajectoryConstraint], start_q: np.ndarray, goal_q: np.ndarray
+) -> tuple[str, float] | None:
+    """The first of ``constraints`` the start or the goal (6,) violates at rest: (reason,
+    excess), or None."""
+    for which, q_end in (("start", start_q), ("goal", goal_q)):
+        rest = np.concatenate([q_end, np.zeros(12)])[None, :]
+        for c in constraints:
+            cv = c.values(rest[:, 0:6].copy(), rest[:, 6:12].copy(), rest[:, 12:18].copy())
+            bad = cv.value - cv.upper
+            if np.any(bad > 1e-9):
+                k = int(np.argmax(bad))
+                label = cv.labels[k] if cv.labels else f"row {k}"
+                reason = (
+                    f"{which} violates constraint '{c.name}' at rest ({label}: "
+                    f"{cv.value[k]:.4g} > {cv.upper[k]:.4g})"
+                )
+                return reason, float(bad[k])
+    return None
 
 
 def _vector6(value: Any, field_name: str) -> np.ndarray:
@@ -311,60 +386,17 @@ class PlanSession:
 
     # ------------------------------------------------------------------ constraints
     def _suction_constraint(self) -> TrajectoryConstraint | None:
-        req = self.request
-        datasheet = None
-        if req.planner.startswith("gompfit") and req.model_path is None:
-            from gompst.constraints.multimodal_model import SuctionDatasheet
-
-            datasheet = SuctionDatasheet.from_gripper(
-                self.robot.gripper, req.problem.footprint_m, req.problem.density_kg_m3
-            )
-        try:
-            return suction_constraint(
-                req.planner,
-                self.robot,
-                mass_kg=req.mass_kg,
-                model_path=req.model_path,
-                d_safe=req.d_safe,
-                t_step_s=self.dt,
-                datasheet=datasheet,
-            )
-        except PresetError as exc:
-            raise PlanInputError(str(exc)) from exc
+        return preset_suction_constraint(self.request, self.robot, self.dt)
 
     def _collision_constraint(self):
-        """The collision rows of the problem's obstacles, with the block of the request's mass
-        held (None when there are no obstacles, or when none is within reach of the arm: the
-        collision model then has no pairs)."""
-        problem = self.request.problem
-        if not problem.obstacles:
-            return None
-        from gompst.constraints.collision import CollisionConstraint
-
-        model = problem.collision_model(self.robot, self.request.mass_kg)
-        if not model.pair_names:  # every obstacle out of reach: nothing to keep a distance from
-            return None
-        return CollisionConstraint(
-            model, self.settings.collision_margin_m, self.settings.pairs_per_waypoint
+        return collision_constraint(
+            self.request.problem, self.robot, self.request.mass_kg, self.settings
         )
 
     def rest_violation(self) -> tuple[str, float] | None:
         """The first constraint the start or the goal violates at rest (reason, excess), or None:
         the endpoints must be admissible on their own, at rest for as long as one likes."""
-        for which, q_end in (("start", self.start_q), ("goal", self.goal_q)):
-            rest = np.concatenate([q_end, np.zeros(12)])[None, :]
-            for c in self.constraints:
-                cv = c.values(rest[:, 0:6].copy(), rest[:, 6:12].copy(), rest[:, 12:18].copy())
-                bad = cv.value - cv.upper
-                if np.any(bad > 1e-9):
-                    k = int(np.argmax(bad))
-                    label = cv.labels[k] if cv.labels else f"row {k}"
-                    reason = (
-                        f"{which} violates constraint '{c.name}' at rest ({label}: "
-                        f"{cv.value[k]:.4g} > {cv.upper[k]:.4g})"
-                    )
-                    return reason, float(bad[k])
-        return None
+        return rest_violation(self.constraints, self.start_q, self.goal_q)
 
     def suction_ok(self, x: np.ndarray, horizon: int) -> bool:
         """Whether waypoints ``0..horizon`` of ``x`` (≥ horizon + 1, 18) satisfy every suction

@@ -10,7 +10,53 @@ from dataclasses import dataclass
 
 from gompst.planner.sqp import SQPSettings
 
-__all__ = ["PlannerSettings", "SQPSettings"]
+__all__ = ["PlannerSettings", "SQPSettings", "UODToppraSettings"]
+
+
+@dataclass(frozen=True)
+class UODToppraSettings:
+    """The up-over-down + TOPP-RA baseline (``planner.uod_toppra.*``,
+    :mod:`gompst.planner.uod_toppra`).
+
+    Path: the clearance height is the highest obstacle top plus the held block's height plus
+    ``clearance_m`` (m), raised by ``clearance_step_m`` up to ``max_raises`` times until the path
+    is collision-free; ``vertical_points`` IK waypoints inside each vertical segment;
+    ``check_samples`` configurations of the spline are collision-checked. Timing:
+    ``gridpoints`` TOPP-RA path intervals; the suction polytope of ``polytope_polar`` meridian
+    rays × ``polytope_azimuths`` points per ring (:mod:`gompst.constraints.suction_polytope`);
+    the path parameter is box-filtered over a window chosen in steps of ``smoothing_step_s`` up
+    to ``max_smoothing_s`` (s) to bound jerk, and the time law slowed by ``slow_down`` (> 1) per
+    failed independent check. Raises ``ValueError`` for a value out of range.
+    """
+
+    clearance_m: float
+    clearance_step_m: float
+    max_raises: int
+    vertical_points: int
+    check_samples: int
+    gridpoints: int
+    polytope_polar: int
+    polytope_azimuths: int
+    smoothing_step_s: float
+    max_smoothing_s: float
+    slow_down: float
+
+    def __post_init__(self) -> None:
+        for name in ("clearance_m", "clearance_step_m", "smoothing_step_s", "max_smoothing_s"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"'uod_toppra.{name}' must be > 0, got {getattr(self, name)}")
+        for name, low in (
+            ("max_raises", 0),
+            ("vertical_points", 0),
+            ("check_samples", 2),
+            ("gridpoints", 2),
+            ("polytope_polar", 2),
+            ("polytope_azimuths", 3),
+        ):
+            if getattr(self, name) < low:
+                raise ValueError(f"'uod_toppra.{name}' must be >= {low}, got {getattr(self, name)}")
+        if not self.slow_down > 1.0:
+            raise ValueError(f"'uod_toppra.slow_down' must be > 1, got {self.slow_down}")
 
 
 @dataclass(frozen=True)
@@ -27,7 +73,8 @@ class PlannerSettings:
     ``scaled_estimate`` and ``min_acceleration_estimate`` choose its start
     (:mod:`gompst.planner.horizon`). ``capacity_block``: waypoints of a compiled QP come in
     multiples of it. ``solver`` must be ``CLARABEL``; ``solver_options`` go to every QP solve.
-    ``sqp``: :class:`~gompst.planner.sqp.SQPSettings`. Raises ``ValueError`` for a value out of
+    ``sqp``: :class:`~gompst.planner.sqp.SQPSettings`; ``uod_toppra``: the TOPP-RA baseline's
+    :class:`UODToppraSettings`. Raises ``ValueError`` for a value out of
     range.
     """
 
@@ -48,6 +95,7 @@ class PlannerSettings:
     solver: str
     solver_options: dict
     sqp: SQPSettings
+    uod_toppra: UODToppraSettings
 
     def __post_init__(self) -> None:
         if self.solver != "CLARABEL":
