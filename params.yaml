@@ -384,7 +384,7 @@ planner:
     clearance_m: 0.05
     clearance_step_m: 0.05
     max_raises: 6
-    vertical_points: 2
+    vertical_points: 0
     check_samples: 240
     gridpoints: 200
     polytope_polar: 12
@@ -497,6 +497,8 @@ experiment:
   - jgomp
   - gompfit-unimodal
   - gompfit-multimodal
+  - uod-toppra
+  - uod-toppra-multimodal
   gompst_variants:
   - h: 1
     d_safe: 0.5

@@ -46,8 +46,9 @@ logger = logging.getLogger("stages.report")
 
 
 def example_curves(cfg, cases: ExperimentCases, plans: pd.DataFrame) -> list[figures.ExampleCurve]:
-    """J-GOMP, multimodal GOMP-FIT and the headline GOMP-ST trajectories of the example problem
-    and mass, with their specific force and the headline model's g_θ along them."""
+    """J-GOMP, multimodal GOMP-FIT, the multimodal up-over-down TOPP-RA baseline (when it is a
+    column) and the headline GOMP-ST trajectories of the example problem and mass, with their
+    specific force and the headline model's g_θ along them."""
     from gompst.constraints.learned import LearnedSuctionConstraint
     from gompst.planner.trajectory import Trajectory
     from gompst.robot.model import load_robot_from_params
@@ -64,7 +65,9 @@ def example_curves(cfg, cases: ExperimentCases, plans: pd.DataFrame) -> list[fig
         t_step_s=get_float(cfg, "planner.t_step_s", minimum=0.0),
     )
     curves = []
-    for variant in (Variant("jgomp"), Variant("gompfit-multimodal"), cases.headline):
+    shown = [Variant("jgomp"), Variant("gompfit-multimodal")]
+    shown += [v for v in cases.variants if v.method == "uod-toppra-multimodal"]
+    for variant in (*shown, cases.headline):
         rows = plans[
             (plans["method"] == variant.method)
             & (plans["problem"] == problem)

@@ -12,7 +12,7 @@ experiment:
   regimes: [paper, strong]
   problems: ${problem.names}
   masses_kg: ${object.test_masses_kg}       # Table 1 rows; 1.6 kg is never in training
-  baselines: [jgomp, gompfit-unimodal, gompfit-multimodal]
+  baselines: [jgomp, gompfit-unimodal, gompfit-multimodal, uod-toppra, uod-toppra-multimodal]
   # GOMP-ST columns of Table 1, (h, d_safe). The headline GOMP-ST configuration is
   # (planner.h, planner.d_safe): it is added as a column if not listed here, and the speedup over
   # multimodal GOMP-FIT is computed for it (so `-S planner.d_safe=0.95` is an ablation).

@@ -8,7 +8,7 @@ experiment:
   regimes: [paper, strong]
   problems: [transport_0.8m]
   masses_kg: [1.5]
-  baselines: [jgomp, gompfit-unimodal, gompfit-multimodal]
+  baselines: [jgomp, gompfit-unimodal, gompfit-multimodal, uod-toppra, uod-toppra-multimodal]
   gompst_variants: []
   trials: 2
   # Robot of collect/evaluate: `virtual` (the MuJoCo cell) or `ur` (a real UR arm through ur_rtde,

@@ -52,7 +52,7 @@ uod_toppra:                    # the practitioner's baseline (gompst.planner.uod
   clearance_m: 0.05            # traverse height: highest obstacle top + block height + this
   clearance_step_m: 0.05       # ... raised by this while the spline path collides ...
   max_raises: 6                # ... at most this many times
-  vertical_points: 2           # IK waypoints inside each vertical segment (lift, descent)
+  vertical_points: 0           # IK waypoints inside each vertical segment (more: straighter, jerkier spline)
   check_samples: 240           # configurations of the spline checked for collision
   gridpoints: 200              # TOPP-RA path discretisation (intervals)
   polytope_polar: 12           # suction polytope: meridian rays (15 deg) ...

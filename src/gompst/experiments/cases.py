@@ -4,7 +4,8 @@ A *variant* is one column of Table 1: a planner preset and, for GOMP-ST, the his
 and the threshold ``d_safe``. A *plan case* is one trajectory to compute (variant × problem ×
 planning mass); an *evaluation case* is one row-cell entry to execute in the virtual cell
 (variant × problem × block mass), which points at the plan case whose trajectory it executes.
-J-GOMP does not use the mass, so one J-GOMP plan per problem is executed with every mass.
+J-GOMP and ``uod-toppra`` do not use the mass, so one plan per problem is executed with every
+mass.
 
 Everything here is pure and deterministic: the cases follow from the ``experiment`` block of
 ``params.yaml`` (see ``conf/experiment/paper.yaml``) plus ``planner.h`` / ``planner.d_safe``
@@ -24,15 +25,27 @@ from omegaconf import DictConfig
 
 from gompst.config import ConfigError, get, get_float, get_int
 
-METHODS = ("jgomp", "gompfit-unimodal", "gompfit-multimodal", "gompst")
+METHODS = (
+    "jgomp",
+    "gompfit-unimodal",
+    "gompfit-multimodal",
+    "uod-toppra",
+    "uod-toppra-multimodal",
+    "gompst",
+)
 METHOD_LABELS = {
     "jgomp": "J-GOMP",
     "gompfit-unimodal": "GOMP-FIT unimodal",
     "gompfit-multimodal": "GOMP-FIT multimodal",
+    "uod-toppra": "UOD + TOPP-RA",
+    "uod-toppra-multimodal": "UOD + TOPP-RA multimodal",
     "gompst": "GOMP-ST",
 }
-# Presets whose constraints do not involve the carried mass: planned once per problem.
-MASS_INDEPENDENT = frozenset({"jgomp"})
+#: The baselines ``experiment.baselines`` may list (every method but GOMP-ST's variants).
+BASELINES = tuple(m for m in METHODS if m != "gompst")
+# Presets whose constraints do not involve the carried mass: planned once per problem (the
+# held block's geometry is that of ``geometry_mass_kg``).
+MASS_INDEPENDENT = frozenset({"jgomp", "uod-toppra"})
 
 
 @dataclass(frozen=True, order=True)
@@ -172,9 +185,9 @@ def table_variants(cfg: DictConfig) -> tuple[tuple[Variant, ...], Variant]:
     baselines = get(cfg, "experiment.baselines", list)
     variants: list[Variant] = []
     for i, name in enumerate(baselines):
-        if name not in METHODS or name == "gompst":
+        if name not in BASELINES:
             raise ConfigError(
-                f"config key 'experiment.baselines[{i}]' must be one of {METHODS[:3]}, got {name!r}"
+                f"config key 'experiment.baselines[{i}]' must be one of {BASELINES}, got {name!r}"
             )
         variants.append(Variant(name))
     if len(set(variants)) != len(variants):
@@ -242,13 +255,14 @@ def problem_path(cfg: DictConfig, problem: str) -> Path:
 
 
 def model_path(cfg: DictConfig, variant: Variant) -> Path | None:
-    """The constraint model file a variant plans with (None for J-GOMP).
+    """The constraint model file a variant plans with (None for J-GOMP and ``uod-toppra``).
 
     GOMP-ST: the selected learned model of history ``h`` (``{paths.models}/h{h}/model.pt``, with
-    its JSON card next to it); GOMP-FIT: the analytic models file written by the ``analytic``
-    stage (``{paths.analytic}/analytic.json``, holding both the unimodal and multimodal fits).
+    its JSON card next to it); GOMP-FIT and ``uod-toppra-multimodal``: the analytic models file
+    written by the ``analytic`` stage (``{paths.analytic}/analytic.json``, holding both the
+    unimodal and multimodal fits).
     """
-    if variant.method == "jgomp":
+    if variant.method in ("jgomp", "uod-toppra"):
         return None
     if variant.method == "gompst":
         return Path(get(cfg, "paths.models", str)) / f"h{variant.h}" / "model.pt"

@@ -259,6 +259,8 @@ def _tex_label(v: Variant) -> str:
         "jgomp": "",
         "gompfit-unimodal": r"\emph{Unimodal}",
         "gompfit-multimodal": r"\emph{Multimodal}",
+        "uod-toppra": r"\emph{Joint limits}",
+        "uod-toppra-multimodal": r"\emph{Multimodal}",
     }[v.method]
 
 
@@ -270,6 +272,7 @@ def format_latex(table: pd.DataFrame, cases: ExperimentCases, train_masses: Iter
     groups = [
         ("J-GOMP", [v for v in variants if v.method == "jgomp"]),
         ("GOMP-FIT", [v for v in variants if v.method.startswith("gompfit")]),
+        ("UOD + TOPP-RA", [v for v in variants if v.method.startswith("uod-toppra")]),
         ("GOMP-ST $(h, d_\\mathrm{safe})$", [v for v in variants if v.method == "gompst"]),
     ]
     head1, rules, col = [r"\textbf{Mass}"], [], 2

@@ -45,7 +45,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--model",
         type=path_option,
         default=None,
-        help="constraint model file (gompst: the learned .pt; gompfit-*: the analytic .json)",
+        help=(
+            "constraint model file (gompst: the learned .pt; gompfit-*, uod-toppra-multimodal: "
+            "the analytic .json)"
+        ),
     )
     p.add_argument(
         "--mass", type=number_option("mass"), default=None, help="held mass (kg), 0.05..5"
@@ -78,8 +81,8 @@ def check_preset_options(args: argparse.Namespace) -> None:
     silently otherwise) or a required one it lacks."""
     if args.d_safe is not None and args.planner != "gompst":
         raise BadInput(f"--d-safe applies to the gompst preset only, not {args.planner}")
-    if args.model is not None and args.planner == "jgomp":
-        raise BadInput("--model does not apply to jgomp (it has no suction constraint)")
+    if args.model is not None and args.planner in ("jgomp", "uod-toppra"):
+        raise BadInput(f"--model does not apply to {args.planner} (it has no suction constraint)")
     if args.model is None and args.planner == "gompst":
         raise BadInput("--model is required for gompst (the learned model file, .pt)")
 

@@ -228,12 +228,14 @@ def plan(
     Raises :class:`PlanInputError` for bad input; an infeasible problem is a result, not an
     error.
     """
-    t0 = time.perf_counter()
-    resolved = request.resolve(robot, settings)
     if request.planner in UOD_PRESETS:
+        # loads toppra: a one-off import, not planning time (as the QP stack's import is not)
         from gompst.planner.uod_toppra import plan_uod
 
-        return plan_uod(resolved, robot, settings, t0)
+        t0 = time.perf_counter()
+        return plan_uod(request.resolve(robot, settings), robot, settings, t0)
+    t0 = time.perf_counter()
+    resolved = request.resolve(robot, settings)
     session = PlanSession(resolved, robot, settings, cache or QPCache(), extra_constraints)
     return session.run(t0)
 

@@ -35,6 +35,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import toppra
+from toppra.constraint import (
+    DiscretizationType,
+    JointAccelerationConstraint,
+    JointVelocityConstraint,
+    LinearConstraint,
+)
 
 from gompst.constraints.suction_polytope import SuctionPolytope
 from gompst.planner.feasibility import FeasibilityReport, check_feasibility
@@ -117,8 +124,6 @@ def up_over_down_path(
     :class:`PathNotFound` when an IK waypoint fails, the spline leaves the joint limits, or no
     clearance height up to ``max_raises`` raises is collision-free.
     """
-    from toppra import SplineInterpolator
-
     start_pose, goal_pose = robot.tool_pose(start_q), robot.tool_pose(goal_q)
     z_start, z_goal = float(start_pose.translation[2]), float(goal_pose.translation[2])
     base = max(z_start, z_goal)
@@ -141,7 +146,7 @@ def up_over_down_path(
         chord = np.concatenate(
             [[0.0], np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))]
         )
-        spline = SplineInterpolator(chord, waypoints)
+        spline = toppra.SplineInterpolator(chord, waypoints)
         sigma = np.linspace(0.0, chord[-1], cfg.check_samples)
         q = np.asarray(spline(sigma))
         outside = (q < robot.q_min - 1e-9) | (q > robot.q_max + 1e-9)
@@ -200,34 +205,24 @@ def path_coefficients(
     return a, b, c
 
 
-def _polytope_constraint_class():
-    from toppra.constraint import DiscretizationType, LinearConstraint
+class SpecificForcePolytope(LinearConstraint):
+    """toppra constraint ``F (a u + b x + c) ≤ g`` with ``u = σ̈``, ``x = σ̇²``: the specific force
+    along the path inside a :class:`SuctionPolytope` (``F, g`` its faces, the same at every
+    gridpoint; collocation: enforced at the gridpoints)."""
 
-    class _SpecificForcePolytope(LinearConstraint):
-        """toppra constraint ``F (a u + b x + c) ≤ g`` with ``u = σ̈``, ``x = σ̇²``: the specific
-        force along the path inside a :class:`SuctionPolytope` (collocation at the gridpoints)."""
+    def __init__(self, robot: RobotModel, polytope: SuctionPolytope) -> None:
+        super().__init__()
+        self.robot = robot
+        self.polytope = polytope
+        self.identical = True
+        self.set_discretization_type(DiscretizationType.Collocation)
 
-        def __init__(self, robot: RobotModel, polytope: SuctionPolytope) -> None:
-            super().__init__()
-            self.robot = robot
-            self.polytope = polytope
-            self.identical = True
-            self.set_discretization_type(DiscretizationType.Collocation)
-
-        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-            grid = np.asarray(gridpoints, dtype=float)
-            a, b, c = path_coefficients(
-                self.robot, np.asarray(path(grid)), np.asarray(path(grid, 1)), path(grid, 2)
-            )
-            return a, b, c, self.polytope.normals, self.polytope.offsets, None, None
-
-    return _SpecificForcePolytope
-
-
-def SpecificForcePolytope(robot: RobotModel, polytope: SuctionPolytope):
-    """The toppra ``LinearConstraint`` of the suction polytope (a class built on first use, so
-    that toppra loads only with this baseline)."""
-    return _polytope_constraint_class()(robot, polytope)
+    def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+        grid = np.asarray(gridpoints, dtype=float)
+        a, b, c = path_coefficients(
+            self.robot, np.asarray(path(grid)), np.asarray(path(grid, 1)), np.asarray(path(grid, 2))
+        )
+        return a, b, c, self.polytope.normals, self.polytope.offsets, None, None
 
 
 @dataclass(frozen=True)
@@ -293,9 +288,6 @@ def parameterise(
 ) -> tuple[TimeLaw | None, str]:
     """TOPP-RA's rest-to-rest time law of ``path`` under the joint velocity and acceleration
     limits (and the suction ``polytope`` if given): ``(law, "")`` or ``(None, reason)``."""
-    import toppra
-    from toppra.constraint import JointAccelerationConstraint, JointVelocityConstraint
-
     constraints = [
         JointVelocityConstraint(np.stack([-robot.qd_max, robot.qd_max], axis=1)),
         JointAccelerationConstraint(np.stack([-robot.qdd_max, robot.qdd_max], axis=1)),
