@@ -47,6 +47,8 @@ def test_paper_columns_are_table1(paper):
         "J-GOMP",
         "GOMP-FIT unimodal",
         "GOMP-FIT multimodal",
+        "UOD + TOPP-RA",
+        "UOD + TOPP-RA multimodal",
         "GOMP-ST (1, 0.50)",
         "GOMP-ST (6, 0.05)",
         "GOMP-ST (6, 0.50)",
@@ -59,12 +61,13 @@ def test_paper_cases_counts_and_sharing(paper):
     cases = build_cases(OmegaConf.create(paper))
     assert cases.masses_kg == (1.3, 1.5, 1.6, 1.7)
     assert len(cases.problems) == 3
-    # 7 columns x 4 masses x 3 problems executions; J-GOMP is planned once per problem.
-    assert len(cases.evaluations) == 7 * 4 * 3
-    assert len(cases.table_plans) == 3 + 6 * 4 * 3
+    # 9 columns x 4 masses x 3 problems executions; J-GOMP and uod-toppra are planned once per
+    # problem.
+    assert len(cases.evaluations) == 9 * 4 * 3
+    assert len(cases.table_plans) == 2 * 3 + 7 * 4 * 3
     ids = [p.plan_id for p in cases.table_plans]
     assert len(set(ids)) == len(ids)
-    jgomp = [p for p in cases.table_plans if p.variant.method == "jgomp"]
+    jgomp = [p for p in cases.table_plans if p.variant.method in ("jgomp", "uod-toppra")]
     assert all(p.mass_kg is None for p in jgomp)
     # Every evaluation points at an existing plan of the same variant and problem, and each
     # mass-dependent plan is executed with exactly the mass it was planned for.
@@ -104,6 +107,8 @@ def test_tiny_experiment_is_small():
         "jgomp",
         "gompfit-unimodal",
         "gompfit-multimodal",
+        "uod-toppra",
+        "uod-toppra-multimodal",
         "gompst",
     ]
 
@@ -216,7 +221,7 @@ def test_one_jgomp_case_plans_and_executes(paper, tmp_path):
     if not problem_path(cfg, "transport_0.8m").is_file():
         pytest.skip("problem files not generated yet")
     cases = build_cases(cfg)
-    jgomp = [p for p in cases.table_plans if p.variant.method == "jgomp"]
+    jgomp = [p for p in cases.table_plans if p.variant.method in ("jgomp", "uod-toppra")]
     plans = plan_all(jgomp, cfg, tmp_path, tmp_path, 1.5, workers=1)
     row = plans.iloc[0]
     assert row["status"] == "feasible", row["reason"]

@@ -131,7 +131,14 @@ def test_csv_long_form_columns_and_blanks(cases):
     plans, trials = _synthetic(cases)
     df = pd.read_csv(io.StringIO(to_csv(summarise(cases, plans, trials))), keep_default_na=False)
     assert tuple(df.columns) == TABLE1_COLUMNS
-    assert set(df["method"]) == {"jgomp", "gompfit-unimodal", "gompfit-multimodal", "gompst"}
+    assert set(df["method"]) == {
+        "jgomp",
+        "gompfit-unimodal",
+        "gompfit-multimodal",
+        "uod-toppra",
+        "uod-toppra-multimodal",
+        "gompst",
+    }
     base = df[df["method"] != "gompst"]
     assert (base["h"] == "").all()
     assert (base["d_safe"] == "").all()
@@ -142,7 +149,7 @@ def test_csv_long_form_columns_and_blanks(cases):
         (6, 0.5),
         (6, 0.95),
     }
-    assert len(df) == 7 * 4
+    assert len(df) == 9 * 4
 
 
 def test_speedup_definition(cases):
@@ -177,8 +184,14 @@ def test_markdown_layout(cases):
     lines = [line for line in md.splitlines() if line.startswith("|")]
     header = [c.strip() for c in lines[0].strip("|").split("|")]
     assert header[0] == "Mass [kg]"
-    assert header[1:4] == ["J-GOMP", "GOMP-FIT unimodal", "GOMP-FIT multimodal"]
-    assert header[6] == "**GOMP-ST (6, 0.50)** †"
+    assert header[1:6] == [
+        "J-GOMP",
+        "GOMP-FIT unimodal",
+        "GOMP-FIT multimodal",
+        "UOD + TOPP-RA",
+        "UOD + TOPP-RA multimodal",
+    ]
+    assert header[8] == "**GOMP-ST (6, 0.50)** †"
     assert header[-1] == "Speedup"
     assert all(line.count("|") == len(header) + 1 for line in lines)
     blocks = [i for i, line in enumerate(lines) if line.startswith("| **")]
