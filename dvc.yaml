@@ -55,6 +55,7 @@ stages:
         - src/gompst/constraints/learned.py
         - src/gompst/constraints/multimodal_model.py
         - src/gompst/constraints/suction.py
+        - src/gompst/constraints/suction_polytope.py
         - src/gompst/data/rawlog.py
         - src/gompst/io.py
         - src/gompst/learn/mlp.py

@@ -9,7 +9,9 @@ J-GOMP once per problem), with the models the stage plans with
 ``--repeats`` warm passes with the compiled QPs reused, as in the plan stage. Prints, per method
 (all its columns together) and per column, the median and 90th-percentile compute time per plan
 over the warm passes, the worst plan, QP solves per plan, how many plans exceed ``--goal`` and
-which cases did.
+which cases did, and the peak jerk of the trajectories as a fraction of ``robot.jerk_limit``
+(``max |q̈_{t+1} − q̈_t| / (t_step j_max)`` over joints and steps; the ``uod-toppra*`` baselines
+also show TOPP-RA's own time law written at ``t_step`` before its jerk smoothing).
 Last stdout line: the JSON summary (``presets`` → ``median_plan_s`` …, read by
 ``benchmarks/tools/ab.py``).
 
@@ -30,6 +32,7 @@ from gompst.config import REPO_ROOT, load_params, settings
 from gompst.experiments.cases import build_cases, model_path, problem_path
 from gompst.planner import PlannerSettings, PlanRequest, plan
 from gompst.planner.qp import QPCache
+from gompst.planner.uod_toppra import peak_jerk_ratio
 from gompst.problem import load_problem
 from gompst.robot.model import load_robot_from_params
 
@@ -44,6 +47,14 @@ def _stats(rows: list[dict], goal_s: float) -> dict:
         "over_goal": int(np.sum(times > goal_s)),
         "qp_solves_per_plan_median": float(np.median([r["qp_solves"] for r in rows])),
         "all_feasible": all(r["feasible"] for r in rows),
+        "peak_jerk_ratio_max": max((r["peak_jerk"] for r in rows), default=float("nan")),
+        "raw_peak_jerk_ratio_max": max(
+            (r["raw_peak_jerk"] for r in rows if r["raw_peak_jerk"] is not None),
+            default=float("nan"),
+        ),
+        "motion_time_median_s": float(
+            np.median([r["motion_s"] for r in rows if r["feasible"]] or [np.nan])
+        ),
     }
 
 
@@ -80,6 +91,7 @@ def main() -> None:
             t0 = time.perf_counter()
             res = plan(req, robot, planner, cache=cache)
             wall = time.perf_counter() - t0
+            traj = res.trajectory
             if rep > 0:
                 rows.append(
                     {
@@ -89,6 +101,13 @@ def main() -> None:
                         "feasible": res.feasible,
                         "compute_s": wall,
                         "qp_solves": res.qp_solves,
+                        "motion_s": res.motion_time_s,
+                        "peak_jerk": float("nan")
+                        if traj is None
+                        else peak_jerk_ratio(traj.qdd, traj.t_step_s, robot.qddd_max),
+                        "raw_peak_jerk": None
+                        if traj is None
+                        else traj.metadata.get("raw_peak_jerk_ratio"),
                     }
                 )
         print(
@@ -109,13 +128,22 @@ def main() -> None:
         if r["method"] == "gompst":
             groups.setdefault(r["column"], []).append(r)
     print(f"Table 1 plans, {args.repeats} warm passes; goal {args.goal:g} s per plan")
-    print(f"{'method / column':24s} plans  median    p90    max  over goal  QPs/plan")
+    print(
+        f"{'method / column':24s} plans  median    p90    max  over goal  QPs/plan  motion  "
+        "peak jerk / limit (TOPP-RA unsmoothed)"
+    )
     for name, group in groups.items():
         s = _stats(group, args.goal)
         summary["presets"][name] = s
         print(
             f"{name:24s} {s['plans']:5d} {s['median_plan_s']:6.3f} s {s['p90_plan_s']:6.3f} "
             f"{s['max_plan_s']:6.3f} {s['over_goal']:6d}     {s['qp_solves_per_plan_median']:5.0f}"
+            f"  {s['motion_time_median_s']:5.3f} s  {s['peak_jerk_ratio_max']:5.3f}"
+            + (
+                f" ({s['raw_peak_jerk_ratio_max']:.2f})"
+                if np.isfinite(s["raw_peak_jerk_ratio_max"])
+                else ""
+            )
             + ("" if s["all_feasible"] else "  (not all feasible)")
         )
     per_case: dict[str, list[float]] = {}
