@@ -133,7 +133,17 @@ def _check_regime_outputs(work: Path, regime: str, params: dict) -> None:
     table = pd.read_csv(results / "table1.csv", keep_default_na=False)
     assert list(table.columns) == TABLE1_COLUMNS
     assert sorted(set(table["mass_kg"].astype(float))) == sorted(params["experiment"]["masses_kg"])
-    assert set(table["method"]) == {"jgomp", "gompfit-unimodal", "gompfit-multimodal", "gompst"}
+    assert set(table["method"]) == {
+        "jgomp",
+        "gompfit-unimodal",
+        "gompfit-multimodal",
+        "uod-toppra",
+        "uod-toppra-multimodal",
+        "gompst",
+    }
+    # the practitioner's baseline has a feasible plan in every regime (it needs no learned model)
+    uod = table[table["method"].str.startswith("uod-toppra")]
+    assert pd.to_numeric(uod["motion_time_s"].replace("", None)).notna().all(), uod
     trials = pd.to_numeric(table["trials"])
     successes = pd.to_numeric(table["successes"])
     assert (successes <= trials).all()
