@@ -335,6 +335,7 @@ planner:
   h: 6
   collision_margin_m: 0.01
   pairs_per_waypoint: 3
+  collision_check_period_s: 0.001
   max_motion_time_s: 6.0
   horizon_growth: 1.1
   capacity_block: 4

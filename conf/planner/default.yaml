@@ -5,6 +5,7 @@ d_safe: 0.5                    # GOMP-ST threshold on g_theta (headline variant;
 h: 6                           # GOMP-ST history length of the headline model
 collision_margin_m: 0.01       # signed distance kept between robot/gripper/block and every obstacle
 pairs_per_waypoint: 3          # collision rows per waypoint: the nearest (body, obstacle) pairs
+collision_check_period_s: 0.001  # margin kept on the setpoint stream sampled at this period (null: waypoints only; docs/planner.md)
 max_motion_time_s: 6.0         # the horizon search gives up above this motion time
 horizon_growth: 1.1            # geometric growth of H while bracketing the smallest feasible H
 capacity_block: 4              # compiled QP of horizon H: N = smallest multiple of this >= H + 1

@@ -22,6 +22,7 @@ from gompst.cell.lift import CellInputError
 from gompst.cell.params import CellParams
 from gompst.cell.scene import CellScene, build_scene
 from gompst.cell.simulate import RunRecord, Setpoints, StepObserver, simulate
+from gompst.robot.interpolation import stream_of
 from gompst.robot.model import BlockSpec, RobotModel
 
 DEFAULT_HOLD_S = 0.5
@@ -80,33 +81,10 @@ class TrialResult:
 
 def resample(traj: Any, period_s: float) -> Setpoints:
     """Quintic Hermite resampling of a trajectory's waypoints at ``period_s`` (from t = 0 to the
-    end; the last setpoint is the last waypoint)."""
-    t_step = float(traj.t_step_s)
-    q, qd, qdd = (np.asarray(a, dtype=float) for a in (traj.q, traj.qd, traj.qdd))
-    horizon = q.shape[0] - 1
-    duration = horizon * t_step
-    n = int(np.floor(duration / period_s + 1e-9)) + 1
-    t = np.minimum(np.arange(n) * period_s, duration)
-    if t[-1] < duration - 1e-9:
-        t = np.append(t, duration)
-    seg = np.minimum((t / t_step + 1e-9).astype(int), max(horizon - 1, 0))
-    if horizon == 0:
-        return Setpoints(period_s, q[[0] * len(t)], qd[[0] * len(t)], qdd[[0] * len(t)])
-    tau = ((t - seg * t_step) / t_step)[:, None]
-    h = t_step
-    p0, v0, a0 = q[seg], qd[seg] * h, qdd[seg] * h * h
-    p1, v1, a1 = q[seg + 1], qd[seg + 1] * h, qdd[seg + 1] * h * h
-    # quintic Hermite basis in normalised time
-    c0 = p0
-    c1 = v0
-    c2 = a0 / 2.0
-    c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
-    c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
-    c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
-    pos = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
-    vel = c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
-    acc = 2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
-    return Setpoints(period_s, pos, vel / h, acc / (h * h))
+    end; the last setpoint is the last waypoint): :func:`gompst.robot.interpolation.stream_of`,
+    the stream the planner's collision rows and feasibility check evaluate too."""
+    _, pos, vel, acc = stream_of(traj.t_step_s, traj.q, traj.qd, traj.qdd, period_s)
+    return Setpoints(period_s, pos, vel, acc)
 
 
 def check_trajectory(traj: Any, robot: RobotModel) -> None:

@@ -1,17 +1,35 @@
 """Collision avoidance as a :class:`~gompst.constraints.base.TrajectoryConstraint`.
 
-Rows ``−d_p(q_t) ≤ −margin`` for the signed distances ``d_p`` of the robot's collision pairs
-(links, gripper, held block against each obstacle, from :mod:`gompst.robot.collision`). To keep
-the QP small and its structure fixed, each waypoint contributes its ``pairs_per_waypoint``
-*nearest* pairs (TrajOpt keeps only pairs within a safety distance; the nearest-K rule has the same
-effect with a constant row count): ``M = N · K`` rows, row ``t·K + k`` the ``k``-th nearest pair at
-waypoint ``t`` (window width 1, ``index[row, 0] = t``). Which pairs are chosen may change from
-one linearisation to the next; the SQP re-linearises every iteration, and the independent
-feasibility check re-evaluates *all* pairs.
+Rows ``−d_p(q) ≤ −margin`` for the signed distances ``d_p`` of the robot's collision pairs
+(links, gripper, held block against each obstacle, from :mod:`gompst.robot.collision`).
 
-The Jacobian row is ``−∂d/∂q`` (the collision model's gradient, ``−nᵀ J_p(q)``) in the ``q``
-columns of the 18-state; velocity and acceleration columns are zero
-(:attr:`jacobian_columns` tells the planner so, and it keeps only the ``q`` block).
+**Where the margin is kept.** With a ``stream_period_s`` (the planner's
+``collision_check_period_s``) the rows hold on the setpoint stream the robot is sent: the quintic
+Hermite interpolant between waypoints (:mod:`gompst.robot.interpolation`, the cell executor's
+``resample``) sampled every ``stream_period_s``, ``S = t_step / stream_period`` samples per step.
+Without one (``S = 1``) only the waypoints are constrained, as before issue 23 — 24 ms apart the
+interpolant dipped up to 6.5 mm into the 10 mm margin (docs/planner.md).
+
+**Rows.** To keep the QP small and its structure fixed, each step ``g`` (the samples ``s = 0 …
+S−1`` of waypoints ``g → g+1``; the last waypoint is a step of its own) contributes its
+``pairs_per_waypoint`` *nearest* pairs, each at its own worst sample of the step (TrajOpt keeps
+only pairs within a safety distance and linearises at the time of closest approach; the nearest-K
+rule has the same effect with a constant row count): ``M = N · K`` rows, row ``g·K + k`` the
+``k``-th nearest pair of step ``g``, window ``(g, g+1)`` (``(N−1, N−1)`` for the last). Which
+pairs and samples are chosen may change from one linearisation to the next; the SQP re-linearises
+every iteration, and the independent feasibility check re-evaluates *all* pairs on the stream.
+
+**Exactness.** The stream is screened with ``nearest=1`` (:meth:`CollisionModel.distances_batch`):
+at every sample the smallest distance is exact and every other pair reports a lower bound no
+smaller than it, so a sample violates the margin in the rows exactly when it does in the model.
+The chosen rows are then re-measured at their samples with ``nearest=K`` (values and gradients).
+
+**Jacobian.** An interpolated configuration is linear in the step's end states,
+``q(τ) = Σ_b w_b(τ) c_b`` with ``c = (q_g, h q̇_g, h² q̈_g, q_{g+1}, h q̇_{g+1}, h² q̈_{g+1})``
+(:func:`~gompst.robot.interpolation.hermite_weights`), so the row's derivative with respect to
+waypoint ``g``'s ``(q, q̇, q̈)`` is ``−∂d/∂q · (w₀, h w₁, h² w₂)`` and with respect to ``g+1``'s
+``−∂d/∂q · (w₃, h w₄, h² w₅)``, with ``∂d/∂q = −nᵀ J_p(q)`` the collision model's gradient. With
+``S = 1`` only the ``q`` columns are non-zero (:attr:`jacobian_columns` tells the planner so).
 """
 
 from __future__ import annotations
@@ -19,22 +37,33 @@ from __future__ import annotations
 import numpy as np
 
 from gompst.constraints.base import STATE_DIM, ConstraintValue
+from gompst.robot.interpolation import hermite_weights, substeps
 
 __all__ = ["CollisionConstraint"]
 
 
 class CollisionConstraint:
-    """Signed distances ≥ ``margin_m`` at every waypoint (nearest ``pairs_per_waypoint`` pairs).
+    """Signed distances ≥ ``margin_m`` at every waypoint, or at every sample of the interpolated
+    setpoint stream (nearest ``pairs_per_waypoint`` pairs per step).
 
     ``collision_model``: a :class:`gompst.robot.collision.CollisionModel` (anything with
-    ``distances_batch(q (N, 6)) -> (N, P)``, ``distances_and_gradients_batch(q) -> (N, P),
-    (N, P, 6)`` and ``pair_names`` (P,)). ``margin_m`` in metres.
+    ``distances_batch(q (N, 6), nearest) -> (N, P)``, ``distances_and_gradients_batch(q,
+    nearest) -> (N, P), (N, P, 6)`` and ``pair_names`` (P,)). ``margin_m`` in metres.
+    ``t_step_s`` / ``stream_period_s`` (s): the waypoint spacing and the stream's sample period
+    (which must divide it); ``stream_period_s=None``: the waypoints only. Raises ``ValueError``.
     """
 
     name = "collision"
-    jacobian_columns = tuple(range(6))
 
-    def __init__(self, collision_model, margin_m: float, pairs_per_waypoint: int = 3) -> None:
+    def __init__(
+        self,
+        collision_model,
+        margin_m: float,
+        pairs_per_waypoint: int = 3,
+        *,
+        t_step_s: float | None = None,
+        stream_period_s: float | None = None,
+    ) -> None:
         if not np.isfinite(margin_m):
             raise ValueError(f"collision margin must be finite, got {margin_m}")
         n_pairs = len(collision_model.pair_names)
@@ -46,29 +75,109 @@ class CollisionConstraint:
         self.margin_m = float(margin_m)
         self.k = min(int(pairs_per_waypoint), n_pairs)
         self.pair_names = tuple(collision_model.pair_names)
-
-    def _select(self, d: np.ndarray) -> np.ndarray:
-        """(N, K) indices of the K nearest pairs per waypoint (ascending distance)."""
-        if self.k == d.shape[1]:
-            order = np.argsort(d, axis=1)
+        if stream_period_s is None:
+            self.samples = 1
+            self.t_step_s = None if t_step_s is None else float(t_step_s)
         else:
-            part = np.argpartition(d, self.k - 1, axis=1)[:, : self.k]
-            order = np.take_along_axis(part, np.argsort(np.take_along_axis(d, part, 1), 1), 1)
-        return order
+            if t_step_s is None:
+                raise ValueError("a stream_period_s needs the waypoint spacing t_step_s")
+            self.samples = substeps(t_step_s, stream_period_s)
+            self.t_step_s = float(t_step_s)
+        self.stream_period_s = None if self.samples == 1 else float(stream_period_s)
+        # (S, 6) interpolation weights of the samples s/S of a step
+        self._weights = hermite_weights(np.arange(self.samples) / self.samples)
 
-    def _pack(self, d: np.ndarray, grad: np.ndarray | None) -> ConstraintValue:
-        n = d.shape[0]
-        sel = self._select(d)
-        dk = np.take_along_axis(d, sel, axis=1)  # (N, K)
+    @property
+    def jacobian_columns(self) -> tuple[int, ...]:
+        """State columns the rows depend on: ``q`` at waypoints, all 18 on the stream."""
+        return tuple(range(6)) if self.samples == 1 else tuple(range(STATE_DIM))
+
+    # ------------------------------------------------------------------ the stream
+    def stream(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """((N−1)·S + 1, 6) configurations of the stream: sample ``g·S + s`` at ``τ = s/S`` of
+        step ``g``, the last one the last waypoint."""
+        q = np.asarray(q, dtype=float)
+        if self.samples == 1 or q.shape[0] < 2:
+            return q
+        h = self.t_step_s
+        qd, qdd = np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)
+        ends = np.stack(
+            [q[:-1], h * qd[:-1], h * h * qdd[:-1], q[1:], h * qd[1:], h * h * qdd[1:]], axis=1
+        )  # (N−1, 6 terms, 6 joints)
+        inner = (self._weights[None, :, :] @ ends).reshape(-1, q.shape[1])
+        return np.concatenate([inner, q[-1:]], axis=0)
+
+    def _select(self, d: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per step the K nearest pairs at their worst samples: ``(N, K)`` pair indices and
+        ``(N, K)`` sample indices into the stream, from the stream's distances ``d``."""
+        s = self.samples
+        p = d.shape[1]
+        steps = np.full((n, s, p), np.inf)
+        steps[: n - 1] = d[: (n - 1) * s].reshape(n - 1, s, p)
+        steps[n - 1, 0] = d[-1]
+        worst = np.argmin(steps, axis=1)  # (N, P) worst sample of each pair in each step
+        step_min = np.take_along_axis(steps, worst[:, None, :], axis=1)[:, 0]  # (N, P)
+        if self.k == p:
+            pairs = np.argsort(step_min, axis=1)
+        else:
+            part = np.argpartition(step_min, self.k - 1, axis=1)[:, : self.k]
+            order = np.argsort(np.take_along_axis(step_min, part, 1), 1)
+            pairs = np.take_along_axis(part, order, 1)
+        sample = np.take_along_axis(worst, pairs, axis=1) + np.arange(n)[:, None] * s
+        return pairs, sample
+
+    def _rows(self, q, qd, qdd, gradients: bool) -> ConstraintValue:
+        q = np.asarray(q, dtype=float)
+        n = q.shape[0]
         m = n * self.k
-        jac = np.zeros((m, 1, STATE_DIM))
-        if grad is not None:
-            gk = np.take_along_axis(grad, sel[:, :, None], axis=1)  # (N, K, 6)
-            jac[:, 0, 0:6] = -gk.reshape(m, 6)
-        index = np.repeat(np.arange(n), self.k)[:, None]
+        if self.samples == 1:
+            if gradients:
+                d, grad = self.model.distances_and_gradients_batch(q, nearest=self.k)
+            else:
+                d, grad = self.model.distances_batch(q, nearest=self.k), None
+            pairs, _ = self._select(np.asarray(d), n)
+            rows = np.arange(n)[:, None]
+            dk = np.asarray(d)[rows, pairs]
+            gk = None if grad is None else np.asarray(grad)[rows, pairs]  # (N, K, 6)
+            sample = np.repeat(np.arange(n)[:, None], self.k, axis=1)
+        else:
+            stream = self.stream(q, qd, qdd)
+            screen = np.asarray(self.model.distances_batch(stream, nearest=1))
+            pairs, sample = self._select(screen, n)
+            # the chosen rows re-measured at their own samples (K nearest exact there)
+            at, where = np.unique(sample, return_inverse=True)
+            where = where.reshape(sample.shape)
+            if gradients:
+                d, grad = self.model.distances_and_gradients_batch(stream[at], nearest=self.k)
+                gk = np.asarray(grad)[where, pairs]
+            else:
+                d, gk = self.model.distances_batch(stream[at], nearest=self.k), None
+            dk = np.asarray(d)[where, pairs]
+        jac = np.zeros((m, 2 if self.samples > 1 else 1, STATE_DIM))
+        if gk is not None:
+            gk = gk.reshape(m, 6)
+            if self.samples == 1:
+                jac[:, 0, 0:6] = -gk
+            else:
+                h = self.t_step_s
+                # (M, 6); the last waypoint is sample 0 of its step: weights (1, 0, …, 0)
+                w = self._weights[(sample % self.samples).reshape(m)]
+                scale = np.array([1.0, h, h * h])
+                for slot in (0, 1):
+                    for b in range(3):
+                        col = slice(6 * b, 6 * b + 6)
+                        jac[:, slot, col] = -gk * (w[:, 3 * slot + b] * scale[b])[:, None]
+        step = np.repeat(np.arange(n), self.k)
+        if self.samples == 1:
+            index = step[:, None]
+        else:
+            index = np.stack([step, np.minimum(step + 1, n - 1)], axis=1)
         labels = None
-        if grad is None:  # labels only for checks and reports: linearisations stay cheap
-            labels = tuple(f"waypoint {t}: {self.pair_names[p]}" for t in range(n) for p in sel[t])
+        if not gradients:  # labels only for checks and reports: linearisations stay cheap
+            labels = tuple(
+                self._label(int(g), int(s), self.pair_names[int(p)])
+                for g, s, p in zip(step, sample.reshape(m), pairs.reshape(m), strict=True)
+            )
         return ConstraintValue(
             value=-dk.reshape(m),
             upper=np.full(m, -self.margin_m),
@@ -77,17 +186,23 @@ class CollisionConstraint:
             labels=labels,
         )
 
+    def _label(self, step: int, sample: int, pair: str) -> str:
+        if self.samples == 1:
+            return f"waypoint {step}: {pair}"
+        s = sample - step * self.samples
+        t = None if self.t_step_s is None else step * self.t_step_s + s * self.stream_period_s
+        return f"t = {t:.3f} s (step {step}, sample {s}/{self.samples}): {pair}"
+
+    # ------------------------------------------------------------------ the protocol
     def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
-        """Values and q-Jacobians at the (N, 6) configurations ``q`` (qd, qdd unused)."""
-        d, grad = self.model.distances_and_gradients_batch(
-            np.asarray(q, dtype=float), nearest=self.k
-        )
-        return self._pack(np.asarray(d), np.asarray(grad))
+        """Values and Jacobians at the (N, 6) waypoint arrays (``qd``, ``qdd`` used only on the
+        stream)."""
+        return self._rows(q, qd, qdd, gradients=True)
 
     def values(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> ConstraintValue:
-        d = self.model.distances_batch(np.asarray(q, dtype=float), nearest=self.k)
-        return self._pack(np.asarray(d), None)
+        return self._rows(q, qd, qdd, gradients=False)
 
     def all_distances(self, q: np.ndarray) -> np.ndarray:
-        """(N, P) signed distances of every pair (m), for independent checks."""
+        """(N, P) signed distances of every pair (m) at configurations ``q`` (N, 6), for
+        independent checks."""
         return np.asarray(self.model.distances_batch(np.asarray(q, dtype=float)))

@@ -1,7 +1,8 @@
-"""Independent feasibility check of a planned trajectory — judged on the waypoints themselves.
+"""Independent feasibility check of a planned trajectory — judged on the trajectory itself.
 
 Nothing here uses the QP, its status or its slacks. Every check recomputes from the trajectory
-arrays (``q, qd, qdd`` of shape (H+1, 6) at ``t_step``):
+arrays (``q, qd, qdd`` of shape (H+1, 6) at ``t_step``), at the waypoints, and the collision check
+also on the setpoint stream the robot is sent:
 
 - ``dynamics_q`` / ``dynamics_qd``: residuals of the double integrator
   ``q_{t+1} − (q_t + q̇_t dt + ½ q̈_t dt²)`` (rad) and ``q̇_{t+1} − (q̇_t + q̈_t dt)`` (rad/s);
@@ -10,7 +11,10 @@ arrays (``q, qd, qdd`` of shape (H+1, 6) at ``t_step``):
 - ``position`` / ``velocity`` / ``acceleration`` / ``jerk``: excess over the joint boxes and over
   ``|q̈_{t+1} − q̈_t| ≤ j_max dt`` (units of the quantity; jerk in rad/s³);
 - ``collision``: ``margin − min signed distance`` over *every* collision pair (m), from a fresh
-  evaluation of the collision model (not the planner's nearest-pair rows);
+  evaluation of the collision model (not the planner's nearest-pair rows), at every sample of the
+  interpolated setpoint stream when a ``stream_period_s`` is given
+  (:func:`gompst.robot.interpolation.stream_of`, the cell executor's ``resample``), else at the
+  waypoints; :attr:`FeasibilityReport.clearance` names the worst instant and pair;
 - the suction constraint (its own name): excess of its rows over their bound (its units).
 
 A check passes when its violation is at most its tolerance; the report names the worst check as a
@@ -25,8 +29,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gompst.constraints.base import TrajectoryConstraint
+from gompst.robot.interpolation import stream_of
 
-__all__ = ["DEFAULT_TOLERANCES", "FeasibilityReport", "check_feasibility"]
+__all__ = [
+    "DEFAULT_TOLERANCES",
+    "Clearance",
+    "FeasibilityReport",
+    "check_feasibility",
+    "measure_clearance",
+]
 
 DEFAULT_TOLERANCES = {
     "dynamics_q": 1e-6,
@@ -43,9 +54,28 @@ DEFAULT_TOLERANCES = {
 
 
 @dataclass(frozen=True)
+class Clearance:
+    """The smallest signed distance (m) between the robot's bodies and the obstacles along a
+    trajectory: at ``time_s`` (s from its start; ``sample`` of the checked configurations,
+    ``period_s`` apart, None: the waypoints), between the bodies of ``pair``
+    (``"<body>|<obstacle>"``)."""
+
+    distance_m: float
+    time_s: float
+    pair: str
+    sample: int
+    period_s: float | None
+
+    def describe(self) -> str:
+        where = "waypoint" if self.period_s is None else "setpoint"
+        return f"t = {self.time_s:.3f} s ({where} {self.sample}): {self.pair}"
+
+
+@dataclass(frozen=True)
 class FeasibilityReport:
     """Per-check violations (units of the check) and tolerances; ``worst`` the check with the
-    largest violation / tolerance ratio and ``worst_violation`` its violation."""
+    largest violation / tolerance ratio and ``worst_violation`` its violation. ``clearance``: the
+    collision check's worst instant and pair (None without a collision model)."""
 
     feasible: bool
     violations: dict[str, float]
@@ -53,6 +83,7 @@ class FeasibilityReport:
     worst: str
     worst_violation: float
     details: dict[str, str] = field(default_factory=dict)
+    clearance: Clearance | None = None
 
     @property
     def reason(self) -> str:
@@ -89,13 +120,16 @@ def check_feasibility(
     goal_q: np.ndarray,
     collision=None,
     margin_m: float = 0.0,
+    stream_period_s: float | None = None,
     suction: Sequence[TrajectoryConstraint] = (),
     tolerances: dict[str, float] | None = None,
 ) -> FeasibilityReport:
     """Check every constraint on the (H+1, 6) arrays; see the module docstring.
 
     ``collision``: an object with ``all_distances(q (N, 6)) -> (N, P)`` (e.g. a
-    :class:`~gompst.constraints.collision.CollisionConstraint`) and ``pair_names``, or None.
+    :class:`~gompst.constraints.collision.CollisionConstraint`) and ``pair_names``, or None;
+    ``stream_period_s`` (s): measure it on the setpoint stream sampled at this period (None: at
+    the waypoints).
     ``suction``: constraints evaluated with their ``values`` method on the trajectory.
     """
     tol = {**DEFAULT_TOLERANCES, **(tolerances or {})}
@@ -125,14 +159,14 @@ def check_feasibility(
     viol["jerk"], at = _excess(jerk, -qddd_max + zeros, qddd_max + zeros)
     if viol["jerk"] > 0:
         details["jerk"] = f"step {at[0]}, joint {at[1]}"
+    clearance = None
     if collision is not None:
-        d = collision.all_distances(q)
-        if d.size:
-            t, p = np.unravel_index(int(np.argmin(d)), d.shape)
-            viol["collision"] = max(float(margin_m - d[t, p]), 0.0)
+        clearance = measure_clearance(collision, q, qd, qdd, dt, stream_period_s)
+        if clearance is not None:
+            viol["collision"] = max(float(margin_m - clearance.distance_m), 0.0)
             if viol["collision"] > 0:
                 details["collision"] = (
-                    f"waypoint {t}: {collision.pair_names[p]} at {d[t, p]:.4f} m "
+                    f"{clearance.describe()} at {clearance.distance_m:.4f} m "
                     f"(margin {margin_m} m)"
                 )
     for c in suction:
@@ -150,4 +184,29 @@ def check_feasibility(
     worst = max(ratios, key=lambda k: ratios[k])
     feasible = all(viol[k] <= tol[k] for k in viol)
     used_tol = {k: tol[k] for k in viol}
-    return FeasibilityReport(feasible, viol, used_tol, worst, viol[worst], details)
+    return FeasibilityReport(feasible, viol, used_tol, worst, viol[worst], details, clearance)
+
+
+def measure_clearance(
+    collision,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    t_step_s: float,
+    stream_period_s: float | None = None,
+) -> Clearance | None:
+    """The :class:`Clearance` of the (H+1, 6) waypoints ``q, qd, qdd`` at ``t_step_s`` over every
+    pair of ``collision`` (``all_distances``, ``pair_names``), at the samples of the setpoint
+    stream every ``stream_period_s`` (None: at the waypoints); None when there are no pairs."""
+    if stream_period_s is None:
+        times = np.arange(q.shape[0]) * float(t_step_s)
+        configs = q
+    else:
+        times, configs, _, _ = stream_of(t_step_s, q, qd, qdd, stream_period_s)
+    d = collision.all_distances(configs)
+    if d.size == 0:
+        return None
+    k, p = np.unravel_index(int(np.argmin(d)), d.shape)
+    return Clearance(
+        float(d[k, p]), float(times[k]), collision.pair_names[p], int(k), stream_period_s
+    )

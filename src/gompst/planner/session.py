@@ -6,7 +6,8 @@ One request goes through four steps:
    of the controller period, start inside the joint limits, goal reachable — a tool-pose goal is
    solved by IK) and fills the defaults; bad input raises :class:`PlanInputError`.
 2. A :class:`PlanSession` builds the non-linear constraints: collision (links, gripper and held
-   block against the problem's obstacles, margin ``collision_margin_m``) and the preset's suction
+   block against the problem's obstacles, margin ``collision_margin_m`` on the interpolated
+   setpoint stream sampled every ``collision_check_period_s``) and the preset's suction
    constraint (:mod:`gompst.planner.presets`). A start or goal in collision, or a suction
    constraint already violated at rest, makes the plan infeasible at once (status and reason).
 3. Time optimisation: the horizon search (:mod:`gompst.planner.horizon`) over SQP solves
@@ -106,6 +107,12 @@ class PlanRequest:
         period = robot.control_period_s
         if not (dt > 0 and abs(dt / period - round(dt / period)) < 1e-6):
             raise PlanInputError(f"t_step_s={dt} must be a positive multiple of {period} s")
+        check = settings.collision_check_period_s
+        if check is not None and abs(dt / check - round(dt / check)) > 1e-6:
+            raise PlanInputError(
+                f"t_step_s={dt} must be a multiple of planner.collision_check_period_s={check} s "
+                "(the setpoint stream the collision margin is kept on)"
+            )
         start_q = _vector6(self.problem.start_q, "start_q")
         if not robot.within_position_limits(start_q):
             raise PlanInputError(
@@ -345,7 +352,11 @@ class PlanSession:
         if not model.pair_names:  # every obstacle out of reach: nothing to keep a distance from
             return None
         return CollisionConstraint(
-            model, self.settings.collision_margin_m, self.settings.pairs_per_waypoint
+            model,
+            self.settings.collision_margin_m,
+            self.settings.pairs_per_waypoint,
+            t_step_s=self.dt,
+            stream_period_s=self.settings.collision_check_period_s,
         )
 
     def rest_violation(self) -> tuple[str, float] | None:
@@ -619,6 +630,7 @@ class PlanSession:
             goal_q=self.goal_q,
             collision=self.collision,
             margin_m=self.settings.collision_margin_m,
+            stream_period_s=self.settings.collision_check_period_s,
             suction=self.suction_checks,
         )
 
@@ -652,6 +664,7 @@ class PlanSession:
             "compute_time_s": compute_time_s,
             "ruckig_time_s": self.t_ruckig,
             "collision_margin_m": self.settings.collision_margin_m,
+            "collision_check_period_s": self.settings.collision_check_period_s,
             "start_q": self.start_q.tolist(),
             "goal_q": self.goal_q.tolist(),
         }

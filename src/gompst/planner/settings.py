@@ -21,7 +21,9 @@ class PlannerSettings:
     headline GOMP-ST threshold and model history length — the default ``d_safe`` of a
     ``gompst plan`` request, and the headline column of the experiment (the planner itself takes
     the model file and reads ``h`` from its card). ``collision_margin_m`` (m) and
-    ``pairs_per_waypoint``: the collision rows. ``max_motion_time_s`` (s) caps the horizon search;
+    ``pairs_per_waypoint``: the collision rows; ``collision_check_period_s`` (s, dividing every
+    request's ``t_step``): the period of the interpolated setpoint stream on which the rows and the
+    final check keep the margin (None: the waypoints only). ``max_motion_time_s`` (s) caps the horizon search;
     ``horizon_growth`` (> 1), ``horizon_gallop``, ``cold_retries`` and ``warm_from_failures``
     steer it (:func:`gompst.planner.horizon.search_horizon`); ``reference_start``,
     ``scaled_estimate`` and ``min_acceleration_estimate`` choose its start
@@ -36,6 +38,7 @@ class PlannerSettings:
     h: int
     collision_margin_m: float
     pairs_per_waypoint: int
+    collision_check_period_s: float | None
     max_motion_time_s: float
     horizon_growth: float
     capacity_block: int
@@ -64,5 +67,8 @@ class PlannerSettings:
         for name in ("h", "pairs_per_waypoint", "capacity_block"):
             if getattr(self, name) < 1:
                 raise ValueError(f"'{name}' must be >= 1, got {getattr(self, name)}")
+        period = self.collision_check_period_s
+        if period is not None and not period > 0.0:
+            raise ValueError(f"'collision_check_period_s' must be > 0 or null, got {period}")
         if self.cold_retries < 0:
             raise ValueError(f"'cold_retries' must be >= 0, got {self.cold_retries}")
