@@ -19,10 +19,13 @@ rule has the same effect with a constant row count): ``M = N · K`` rows, row ``
 pairs and samples are chosen may change from one linearisation to the next; the SQP re-linearises
 every iteration, and the independent feasibility check re-evaluates *all* pairs on the stream.
 
-**Exactness.** The stream is screened with ``nearest=1`` (:meth:`CollisionModel.distances_batch`):
-at every sample the smallest distance is exact and every other pair reports a lower bound no
-smaller than it, so a sample violates the margin in the rows exactly when it does in the model.
-The chosen rows are then re-measured at their samples with ``nearest=K`` (values and gradients).
+**Exactness.** Every pair is measured at the waypoints; between them a rigorous Lipschitz bound
+(the largest distance of a body point from each joint axis × the joint displacement from the
+nearer waypoint, :attr:`~gompst.robot.collision.CollisionModel.lever_arms`) clears most stream
+samples, and only the (sample, pair) entries it cannot clear to ``margin + EXACT_WITHIN_M`` are
+measured with coal. So a sample violates the margin in the rows exactly when it does in the
+collision model. The chosen rows are then re-measured at their samples with ``nearest=K``
+(values and gradients).
 
 **Jacobian.** An interpolated configuration is linear in the step's end states,
 ``q(τ) = Σ_b w_b(τ) c_b`` with ``c = (q_g, h q̇_g, h² q̈_g, q_{g+1}, h q̇_{g+1}, h² q̈_{g+1})``
@@ -39,7 +42,12 @@ import numpy as np
 from gompst.constraints.base import STATE_DIM, ConstraintValue
 from gompst.robot.interpolation import hermite_weights, substeps
 
-__all__ = ["CollisionConstraint"]
+__all__ = ["EXACT_WITHIN_M", "CollisionConstraint"]
+
+#: Stream samples whose distance may be below ``margin + EXACT_WITHIN_M`` (m) are measured; the
+#: others keep a rigorous lower bound. Rows within it are exact where the QP may make them active
+#: in one step (a trust-region step moves a body a few mm at most).
+EXACT_WITHIN_M = 0.01
 
 
 class CollisionConstraint:
@@ -107,6 +115,33 @@ class CollisionConstraint:
         inner = (self._weights[None, :, :] @ ends).reshape(-1, q.shape[1])
         return np.concatenate([inner, q[-1:]], axis=0)
 
+    def _stream_distances(self, q: np.ndarray, stream: np.ndarray) -> np.ndarray:
+        """((N−1)·S + 1, P) distances on the stream: exact (within the model's broad phase)
+        wherever they may come within ``margin + EXACT_WITHIN_M``, valid lower bounds elsewhere.
+
+        The bound of a sample ``s`` of step ``g`` comes from the exact distances at the step's
+        two waypoints: ``d_p(q(s)) ≥ d_p(q_a) − lever_arms[p] · |q(s) − q_a|`` for ``a = g,
+        g+1`` (:attr:`CollisionModel.lever_arms`). Only the samples and pairs it cannot clear
+        are measured — far from the obstacles or at slow motion most are not."""
+        n, s = q.shape[0], self.samples
+        at_waypoints = np.asarray(self.model.distances_batch(q))  # (N, P)
+        if n == 1:
+            return at_waypoints
+        arms = np.asarray(self.model.lever_arms)  # (P, 6)
+        inner = stream[:-1].reshape(n - 1, s, -1)  # (N−1, S, 6)
+        bound = np.maximum(
+            at_waypoints[:-1, None, :] - np.abs(inner - q[:-1, None, :]) @ arms.T,
+            at_waypoints[1:, None, :] - np.abs(inner - q[1:, None, :]) @ arms.T,
+        ).reshape((n - 1) * s, -1)
+        bound[::s] = at_waypoints[:-1]  # sample 0 of a step is its waypoint: exact already
+        need = bound < self.margin_m + EXACT_WITHIN_M
+        rows = np.flatnonzero(need.any(axis=1))
+        dist = np.concatenate([bound, at_waypoints[-1:]], axis=0)
+        if rows.size:
+            measured = np.asarray(self.model.distances_batch(stream[rows], only=need[rows]))
+            dist[rows] = np.where(need[rows], measured, bound[rows])
+        return dist
+
     def _select(self, d: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Per step the K nearest pairs at their worst samples: ``(N, K)`` pair indices and
         ``(N, K)`` sample indices into the stream, from the stream's distances ``d``."""
@@ -142,8 +177,7 @@ class CollisionConstraint:
             sample = np.repeat(np.arange(n)[:, None], self.k, axis=1)
         else:
             stream = self.stream(q, qd, qdd)
-            screen = np.asarray(self.model.distances_batch(stream, nearest=1))
-            pairs, sample = self._select(screen, n)
+            pairs, sample = self._select(self._stream_distances(q, stream), n)
             # the chosen rows re-measured at their own samples (K nearest exact there)
             at, where = np.unique(sample, return_inverse=True)
             where = where.reshape(sample.shape)

@@ -241,6 +241,23 @@ def _robot_bodies(robot: RobotModel, block: BlockSpec | None) -> tuple[list[_Bod
     return bodies, ignored
 
 
+def _lever_arms(robot: RobotModel, body: _Body) -> np.ndarray:
+    """(nv,) upper bounds (m) on the distance from joint ``j``'s axis to any point of ``body``,
+    for all q (0 for the joints after the body's): the distance from the joint's origin — the
+    joint offsets down the chain from ``j`` to the body's joint plus the body's bounding sphere.
+    A point of the body moves at most ``Σ_j arm_j |Δq_j|`` along the joint-space segment
+    ``q → q + Δq`` (each joint turns it about an axis at most ``arm_j`` away)."""
+    arms = np.zeros(robot.model.nv)
+    own = float(np.linalg.norm(body.placement.act(body.sphere_center))) + body.sphere_radius
+    j = body.joint_id
+    chain = own
+    while j >= 1:
+        arms[j - 1] = chain  # joint index j ↔ velocity column j - 1 (revolute joints)
+        chain += float(np.linalg.norm(robot.model.jointPlacements[j].translation))
+        j = robot.model.parents[j]
+    return arms
+
+
 def _reach_bound(robot: RobotModel, body: _Body) -> float:
     """Upper bound (m) on the distance from the shoulder-pan joint origin to any body point."""
     total = 0.0
@@ -269,6 +286,10 @@ class CollisionModel:
     pair_names: tuple[str, ...]
     skipped_pairs: Mapping[str, str]
     broad_phase_m: float
+    #: (P, nv) m/rad: pair ``p``'s distance changes by at most ``lever_arms[p] @ |Δq|`` between
+    #: configurations ``q`` and ``q + Δq`` (a signed distance is 1-Lipschitz in the motion of
+    #: the body's points; :func:`_lever_arms`)
+    lever_arms: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     # Owns the obstacle shapes: coal's distance functors below keep only C++ pointers to them
     # (dropping this field lets the shapes be freed under the functors: a segfault).
     _obstacle_geoms: tuple = field(repr=False, compare=False, default=())
@@ -358,6 +379,9 @@ class CollisionModel:
             pair_names=tuple(pair_names),
             skipped_pairs=MappingProxyType(skipped),
             broad_phase_m=float(broad_phase_m),
+            lever_arms=np.array(
+                [_lever_arms(robot, bodies[b]) for b in pair_body], dtype=float
+            ).reshape(len(pair_body), robot.model.nv),
             _obstacle_geoms=geoms,
             _obstacle_tfs=tfs,
             _body_arrays=body_arrays,
@@ -383,15 +407,19 @@ class CollisionModel:
         d, g = self.distances_and_gradients_batch(np.asarray(q, dtype=float).reshape(1, -1))
         return d[0], g[0]
 
-    def distances_batch(self, q: np.ndarray, nearest: int | None = None) -> np.ndarray:
+    def distances_batch(
+        self, q: np.ndarray, nearest: int | None = None, only: np.ndarray | None = None
+    ) -> np.ndarray:
         """Signed distances (N, P) m for configurations ``q`` (N, 6).
 
         With ``nearest = K`` only the K nearest pairs of each waypoint are guaranteed exact: a
         pair whose bounding-sphere lower bound is no smaller than the K-th smallest exact
         distance found at that waypoint keeps the lower bound (it cannot be among the K
         nearest), which saves most exact queries near obstacles. Without it every pair within
-        ``broad_phase_m`` is exact."""
-        return self._query(q, gradients=False, nearest=nearest)[0]
+        ``broad_phase_m`` is exact. ``only`` (N, P) bool: measure just these (configuration,
+        pair) entries; the others report the bounding-sphere value, which is a lower bound only
+        while the sphere's centre is outside the box (the caller supplies its own bound)."""
+        return self._query(q, gradients=False, nearest=nearest, only=only)[0]
 
     def distances_and_gradients_batch(
         self, q: np.ndarray, nearest: int | None = None
@@ -422,7 +450,11 @@ class CollisionModel:
         return q
 
     def _query(
-        self, q: np.ndarray, gradients: bool, nearest: int | None = None
+        self,
+        q: np.ndarray,
+        gradients: bool,
+        nearest: int | None = None,
+        only: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
         q = self._check_q(q)
         n = q.shape[0]
@@ -465,6 +497,8 @@ class CollisionModel:
             normal = delta / out_d[:, :, None]
         witness = c.copy()
         exact = ~(dist > self.broad_phase_m)
+        if only is not None:
+            exact &= np.asarray(only, dtype=bool).reshape(exact.shape)
         req = coal.DistanceRequest()
         req.gjk_tolerance = 1e-9
         req.epa_tolerance = 1e-9
