@@ -13,12 +13,21 @@ which cases did.
 Last stdout line: the JSON summary (``presets`` → ``median_plan_s`` …, read by
 ``benchmarks/tools/ab.py``).
 
-    .venv/bin/python benchmarks/planner_table.py [--repeats 2] [--goal 1.0]
+``--compare-waypoint-collision`` runs the whole workload twice in the same process, first with
+the collision margin kept at the waypoints only (``planner.collision_check_period_s=null``, the
+behaviour before issue 23), then as configured (the interpolated setpoint stream), and prints per
+method the compute time, the motion time and the smallest clearance on the 1 ms stream side by
+side (the summary's ``presets`` are those of the configured run; ``waypoint_collision`` holds the
+comparison).
+
+    .venv/bin/python benchmarks/planner_table.py [--repeats 2] [--goal 1.0] [--regime paper]
+        [--compare-waypoint-collision]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import sys
@@ -29,6 +38,7 @@ import numpy as np
 from gompst.config import REPO_ROOT, load_params, settings
 from gompst.experiments.cases import build_cases, model_path, problem_path
 from gompst.planner import PlannerSettings, PlanRequest, plan
+from gompst.planner.feasibility import measure_clearance
 from gompst.planner.qp import QPCache
 from gompst.problem import load_problem
 from gompst.robot.model import load_robot_from_params
@@ -47,11 +57,124 @@ def _stats(rows: list[dict], goal_s: float) -> dict:
     }
 
 
+def _workload(cases, masses, problems, robot, planner, params, args) -> list[dict]:
+    """One cold and ``args.repeats`` warm passes of every case with ``planner``; a row per warm
+    plan (compute time, QPs, motion time, clearance on the 1 ms stream)."""
+    cache = QPCache(max_entries=64)
+    models = {}
+    rows: list[dict] = []
+    label = (
+        "waypoints only"
+        if planner.collision_check_period_s is None
+        else f"stream every {planner.collision_check_period_s * 1e3:g} ms"
+    )
+    for rep in range(args.repeats + 1):
+        t_pass = time.perf_counter()
+        for case in cases:
+            mass = case.mass_kg if case.mass_kg is not None else max(masses)
+            req = PlanRequest(
+                problems[case.problem],
+                case.variant.method,
+                # as the plan stage: a mass-independent preset plans with the heaviest block
+                mass_kg=mass,
+                model_path=model_path(params, case.variant),
+                d_safe=case.variant.d_safe,
+            )
+            t0 = time.perf_counter()
+            res = plan(req, robot, planner, cache=cache)
+            wall = time.perf_counter() - t0
+            if rep > 0:
+                row = {
+                    "method": case.variant.method,
+                    "column": case.variant.label,
+                    "case": case.plan_id,
+                    "feasible": res.feasible,
+                    "compute_s": wall,
+                    "qp_solves": res.qp_solves,
+                    "motion_s": res.motion_time_s,
+                    "clearance_1ms_m": None,
+                }
+                if res.feasible and rep == 1:
+                    key = (case.problem, mass)
+                    if key not in models:
+                        models[key] = _AllPairs(problems[case.problem].collision_model(robot, mass))
+                    tr = res.trajectory
+                    c = measure_clearance(models[key], tr.q, tr.qd, tr.qdd, tr.t_step_s, 1e-3)
+                    row["clearance_1ms_m"] = None if c is None else c.distance_m
+                rows.append(row)
+        print(
+            f"[{label}] pass {rep} ({'cold' if rep == 0 else 'warm'}): {len(cases)} plans in "
+            f"{time.perf_counter() - t_pass:.1f} s",
+            file=sys.stderr,
+        )
+    return rows
+
+
+class _AllPairs:
+    """Every pair of a collision model, for :func:`measure_clearance`."""
+
+    def __init__(self, model) -> None:
+        self.model = model
+        self.pair_names = model.pair_names
+
+    def all_distances(self, q):
+        return self.model.distances_batch(q)
+
+
+def _compare(runs: dict[str, list[dict]]) -> dict:
+    """Per method: median compute time, median motion time, smallest 1 ms clearance and
+    feasible plans, waypoints-only vs configured (printed, and returned for the summary)."""
+    out: dict = {}
+    methods = list(dict.fromkeys(r["method"] for r in runs["configured"]))
+    print("\nCollision margin at the waypoints only -> on the setpoint stream (warm passes)")
+    print(
+        f"{'method':10s} {'median compute s':>20s} {'median motion s':>18s} "
+        f"{'total motion s':>18s} {'min 1 ms clearance mm':>24s} {'feasible':>10s}"
+    )
+    for m in methods:
+        cols = {}
+        for key, rows in runs.items():
+            mine = [r for r in rows if r["method"] == m]
+            motion = [r["motion_s"] for r in mine if r["motion_s"] is not None]
+            first = {r["case"]: r for r in mine}  # motion time is the same in every pass
+            clear = [r["clearance_1ms_m"] for r in mine if r["clearance_1ms_m"] is not None]
+            cols[key] = {
+                "median_plan_s": float(np.median([r["compute_s"] for r in mine])),
+                "median_motion_s": float(np.median(motion)) if motion else None,
+                "total_motion_s": float(
+                    sum(r["motion_s"] for r in first.values() if r["motion_s"] is not None)
+                ),
+                "min_clearance_1ms_m": float(min(clear)) if clear else None,
+                "feasible": sum(r["feasible"] for r in first.values()),
+                "plans": len(first),
+            }
+        a, b = cols["waypoints"], cols["configured"]
+
+        def pair(x, y, scale=1.0, fmt=".3f"):
+            f = (lambda v: "-" if v is None else format(v * scale, fmt))
+            return f"{f(x)} -> {f(y)}"
+
+        print(
+            f"{m:10s} {pair(a['median_plan_s'], b['median_plan_s']):>20s} "
+            f"{pair(a['median_motion_s'], b['median_motion_s']):>18s} "
+            f"{pair(a['total_motion_s'], b['total_motion_s'], fmt='.2f'):>18s} "
+            f"{pair(a['min_clearance_1ms_m'], b['min_clearance_1ms_m'], 1e3, '.2f'):>24s} "
+            f"{a['feasible']:>4d} -> {b['feasible']:<3d}/{b['plans']}"
+        )
+        out[m] = cols
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2, help="warm passes after the cold one")
     ap.add_argument("--goal", type=float, default=1.0, help="compute-time goal per plan (s)")
     ap.add_argument("--regime", default="headline", help="cell regime whose models to use")
+    ap.add_argument(
+        "--compare-waypoint-collision",
+        action="store_true",
+        help="also run the workload with the collision margin at the waypoints only, first",
+    )
     args = ap.parse_args()
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     experiment = build_cases(params)
@@ -62,40 +185,14 @@ def main() -> None:
     if missing:
         sys.exit(f"model files not found: {missing} (run `dvc repro` first)")
     robot = load_robot_from_params(params)
-    planner = settings(params, "planner", PlannerSettings)
+    configured = settings(params, "planner", PlannerSettings)
     problems = {c.problem: load_problem(problem_path(params, c.problem)) for c in cases}
-    cache = QPCache(max_entries=64)
-    rows: list[dict] = []
-    for rep in range(args.repeats + 1):
-        t_pass = time.perf_counter()
-        for case in cases:
-            req = PlanRequest(
-                problems[case.problem],
-                case.variant.method,
-                # as the plan stage: a mass-independent preset plans with the heaviest block
-                mass_kg=case.mass_kg if case.mass_kg is not None else max(masses),
-                model_path=model_path(params, case.variant),
-                d_safe=case.variant.d_safe,
-            )
-            t0 = time.perf_counter()
-            res = plan(req, robot, planner, cache=cache)
-            wall = time.perf_counter() - t0
-            if rep > 0:
-                rows.append(
-                    {
-                        "method": case.variant.method,
-                        "column": case.variant.label,
-                        "case": case.plan_id,
-                        "feasible": res.feasible,
-                        "compute_s": wall,
-                        "qp_solves": res.qp_solves,
-                    }
-                )
-        print(
-            f"pass {rep} ({'cold' if rep == 0 else 'warm'}): {len(cases)} plans in "
-            f"{time.perf_counter() - t_pass:.1f} s",
-            file=sys.stderr,
-        )
+    runs: dict[str, list[dict]] = {}
+    if args.compare_waypoint_collision:
+        waypoints_only = dataclasses.replace(configured, collision_check_period_s=None)
+        runs["waypoints"] = _workload(cases, masses, problems, robot, waypoints_only, params, args)
+    runs["configured"] = _workload(cases, masses, problems, robot, configured, params, args)
+    rows = runs["configured"]
     summary: dict = {
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
         "repeats": args.repeats,
@@ -126,6 +223,8 @@ def main() -> None:
     for case in sorted(slow, key=lambda c: -slow[c]):
         times = ", ".join(f"{t:.3f}" for t in per_case[case])
         print(f"over {args.goal:g} s in some pass: {case}  ({times} s)")
+    if args.compare_waypoint_collision:
+        summary["waypoint_collision"] = _compare(runs)
     print(json.dumps(summary, sort_keys=True))
 
 
