@@ -151,7 +151,9 @@ def _compare(runs: dict[str, list[dict]]) -> dict:
         a, b = cols["waypoints"], cols["configured"]
 
         def pair(x, y, scale=1.0, fmt=".3f"):
-            f = (lambda v: "-" if v is None else format(v * scale, fmt))
+            def f(v):
+                return "-" if v is None else format(v * scale, fmt)
+
             return f"{f(x)} -> {f(y)}"
 
         print(

@@ -166,8 +166,7 @@ def check_feasibility(
             viol["collision"] = max(float(margin_m - clearance.distance_m), 0.0)
             if viol["collision"] > 0:
                 details["collision"] = (
-                    f"{clearance.describe()} at {clearance.distance_m:.4f} m "
-                    f"(margin {margin_m} m)"
+                    f"{clearance.describe()} at {clearance.distance_m:.4f} m (margin {margin_m} m)"
                 )
     for c in suction:
         cv = c.values(q, qd, qdd)

@@ -28,7 +28,7 @@ def substeps(t_step_s: float, period_s: float) -> int:
     """Samples per step of a stream at ``period_s`` (s): ``t_step_s / period_s``, which must be a
     positive integer (to 1e-6). Raises ``ValueError`` otherwise."""
     ratio = float(t_step_s) / float(period_s)
-    s = int(round(ratio))
+    s = round(ratio)
     if not (period_s > 0 and s >= 1 and abs(ratio - s) < 1e-6):
         raise ValueError(
             f"stream period {period_s} s must divide the waypoint spacing {t_step_s} s"
