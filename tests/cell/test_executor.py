@@ -79,6 +79,32 @@ def test_collision_with_an_obstacle_is_reported(robot, cell, runner):
     result = Executor(robot, cell, [box]).execute(traj, 1.3, trials=1, seed=0)[0]
     assert result.outcome is Outcome.COLLISION
     assert result.collided_with == ("block", "post")
+    assert result.min_clearance_m < 0.0  # the executed block penetrates the post
+    assert result.clearance.body == "block" and result.clearance.obstacle == "post"
+
+
+def test_executed_clearance_matches_the_planners_model_at_rest(robot, cell, runner):
+    """A box 25 mm beside the held block: the trial's clearance (simulated arm and block poses)
+    is the planner's collision-model distance at the commanded configuration, up to the servo's
+    steady-state error and the block's seat in the cups (< 2 mm), with the same pair."""
+    from gompst.robot.collision import CollisionModel
+    from gompst.robot.model import BlockSpec
+
+    traj = _hold_traj(runner)
+    q0 = traj.q[0]
+    block = BlockSpec.steel(1.3, (0.1, 0.1), 7850.0)
+    side = robot.tool_pose(q0).rotation[:, 0]
+    centre = robot.tool_pose(q0).translation + side * (0.05 + 0.02 + 0.025)
+    box = Box("post", centre, np.array([0.04, 0.04, 0.04]))
+    model = CollisionModel.build(robot, block, [box], broad_phase_m=np.inf)
+    planned = model.distances(q0)
+    result = Executor(robot, cell, [box]).execute(traj, 1.3, trials=1, seed=0)[0]
+    assert result.outcome is Outcome.HELD
+    nearest = model.pair_names[int(np.argmin(planned))]
+    assert f"{result.clearance.body}|{result.clearance.obstacle}" == nearest
+    assert result.min_clearance_m == pytest.approx(planned.min(), abs=2e-3)
+    assert result.to_dict()["min_clearance_m"] == result.min_clearance_m
+    assert Executor(robot, cell).execute(traj, 1.3, 1, 0)[0].clearance is None
 
 
 def test_bad_mass_and_trials(robot, cell, runner):

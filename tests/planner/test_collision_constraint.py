@@ -64,3 +64,114 @@ def test_bad_arguments(scene):
         CollisionConstraint(scene, 0.01, pairs_per_waypoint=0)
     with pytest.raises(ValueError, match="margin"):
         CollisionConstraint(scene, float("nan"))
+
+
+# ---------------------------------------------------------------- rows on the setpoint stream
+T_STEP = 0.024
+PERIOD = 0.002
+
+
+def _moving(robot, rng, n=5):
+    """(n, 6) waypoints near home with random velocities and accelerations."""
+    q = robot.home_q + rng.uniform(-0.6, 0.6, 6) + np.cumsum(rng.uniform(-0.05, 0.05, (n, 6)), 0)
+    return q, rng.uniform(-1.5, 1.5, (n, 6)), rng.uniform(-8.0, 8.0, (n, 6))
+
+
+def test_stream_is_the_executors_resampling(robot, scene):
+    from gompst.robot.interpolation import stream_of
+
+    c = CollisionConstraint(scene, 0.01, 3, t_step_s=T_STEP, stream_period_s=PERIOD)
+    q, qd, qdd = _moving(robot, np.random.default_rng(1))
+    _, expected, _, _ = stream_of(T_STEP, q, qd, qdd, PERIOD)
+    np.testing.assert_allclose(c.stream(q, qd, qdd), expected, atol=1e-12)
+    assert c.jacobian_columns == tuple(range(18))
+
+
+@pytest.mark.parametrize("margin", [0.3, 0.02])
+@pytest.mark.parametrize("seed", range(4))
+def test_stream_rows_are_each_steps_worst_samples(robot, scene, seed, margin):
+    """Row values against a brute-force evaluation of every pair at every stream sample: row k
+    of a step is the step's k-th nearest pair at its worst sample — exactly wherever that is
+    within ``margin + EXACT_WITHIN_M`` (a large margin: every row), else no nearer than that."""
+    from gompst.constraints.collision import EXACT_WITHIN_M
+
+    c = CollisionConstraint(scene, margin, 2, t_step_s=T_STEP, stream_period_s=PERIOD)
+    q, qd, qdd = _moving(robot, np.random.default_rng(seed))
+    n, s = q.shape[0], c.samples
+    d = scene.distances_batch(c.stream(q, qd, qdd))  # exact, every pair
+    steps = [d[g * s : (g + 1) * s] for g in range(n - 1)] + [d[-1:]]
+    cv = c.values(q, qd, qdd)
+    got = -cv.value.reshape(n, 2)
+    compared = 0
+    for g, block in enumerate(steps):
+        near = np.sort(block.min(axis=0))[:2]
+        exact = near < margin + EXACT_WITHIN_M
+        np.testing.assert_allclose(got[g][exact], near[exact], atol=1e-9)
+        assert np.all(got[g][~exact] >= margin + EXACT_WITHIN_M - 1e-9)
+        compared += int(exact.sum())
+    if margin > 0.1:
+        assert compared == 2 * n
+    np.testing.assert_array_equal(cv.index[:, 0], np.repeat(np.arange(n), 2))
+    np.testing.assert_array_equal(cv.index[:, 1], np.minimum(np.repeat(np.arange(n), 2) + 1, n - 1))
+    ev = c.evaluate(q, qd, qdd)
+    np.testing.assert_allclose(ev.value, cv.value, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_stream_jacobian_matches_finite_differences(robot, scene, seed):
+    """∂(row)/∂(q, q̇, q̇̇) of both window waypoints, against central differences of the row's
+    distance at its own sample (fixed pair and sample)."""
+    from gompst.robot.interpolation import hermite_weights
+
+    c = CollisionConstraint(scene, 0.0, 2, t_step_s=T_STEP, stream_period_s=PERIOD)
+    q, qd, qdd = _moving(robot, np.random.default_rng(10 + seed), n=3)
+    cv = c.evaluate(q, qd, qdd)
+    labels = c.values(q, qd, qdd).labels
+    x = np.concatenate([q, qd, qdd], axis=1)  # (n, 18)
+    eps = 1e-6
+    for row in range(cv.value.shape[0]):
+        head, name = labels[row].split("): ", 1)
+        p = scene.pair_names.index(name)
+        step, sample = cv.index[row, 0], int(head.split("sample ")[1].split("/")[0])
+        w = hermite_weights(np.array([sample / c.samples]))[0]
+
+        def dist(xx, step=step, w=w, p=p):
+            a, b = xx[step], xx[min(step + 1, len(xx) - 1)]
+            h = T_STEP
+            if step == len(xx) - 1:
+                qs = a[:6]
+            else:
+                terms = [a[:6], h * a[6:12], h * h * a[12:], b[:6], h * b[6:12], h * h * b[12:]]
+                qs = sum(wk * t for wk, t in zip(w, terms, strict=True))
+            return scene.distances(qs)[p]
+
+        for slot in range(2):
+            wp = cv.index[row, slot]
+            if slot == 1 and wp == cv.index[row, 0]:
+                assert np.all(cv.jacobian[row, 1] == 0.0)
+                continue
+            num = np.zeros(18)
+            for k in range(18):
+                xp, xm = x.copy(), x.copy()
+                xp[wp, k] += eps
+                xm[wp, k] -= eps
+                num[k] = -(dist(xp) - dist(xm)) / (2 * eps)
+            np.testing.assert_allclose(cv.jacobian[row, slot], num, atol=2e-5, rtol=1e-3)
+
+
+def test_lever_arms_bound_the_distance_change(robot, scene):
+    """|d_p(q₁) − d_p(q₂)| ≤ lever_arms[p] · |q₁ − q₂| on random configuration pairs."""
+    rng = np.random.default_rng(7)
+    q1 = robot.home_q + rng.uniform(-1.0, 1.0, (200, 6))
+    q2 = q1 + rng.normal(0.0, 0.05, (200, 6))
+    change = np.abs(scene.distances_batch(q1) - scene.distances_batch(q2))
+    bound = np.abs(q1 - q2) @ scene.lever_arms.T
+    assert np.all(change <= bound + 1e-9)
+    assert np.median(change / bound) > 0.05  # a bound, but not a vacuous one
+
+
+def test_stream_period_must_divide_the_step(scene):
+    with pytest.raises(ValueError, match="divide"):
+        CollisionConstraint(scene, 0.01, t_step_s=0.024, stream_period_s=0.005)
+    with pytest.raises(ValueError, match="t_step_s"):
+        CollisionConstraint(scene, 0.01, stream_period_s=0.001)

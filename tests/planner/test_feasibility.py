@@ -150,3 +150,62 @@ def test_suction_and_collision_are_reevaluated(robot, free_plan):
     assert rep.worst == "collision"
     assert rep.violations["collision"] == pytest.approx(0.005, abs=1e-9)
     assert "tool|wall" in rep.reason
+
+
+def test_a_dip_between_two_safe_waypoints_is_rejected(robot):
+    """Two waypoints at the same configuration with opposite joint-0 speeds: the executor's
+    interpolant swings the gripper ~11 mm sideways and back within the 24 ms step. A box placed
+    12 mm beside the gripper (in the swing's direction) is clear at both waypoints but not on
+    the 1 ms setpoint stream: the stream check rejects it, naming the instant and pair; the
+    waypoint-only check does not see it."""
+    from scipy.optimize import brentq
+
+    from gompst.constraints.collision import CollisionConstraint
+    from gompst.robot.collision import Box, CollisionModel
+    from gompst.robot.interpolation import stream_of
+
+    dt, margin = 0.024, 0.01
+    q_a = robot.home_q.copy()
+    q = np.stack([q_a, q_a])
+    qd = np.zeros((2, 6))
+    qd[0, 0], qd[1, 0] = 3.0, -3.0
+    qdd = np.zeros((2, 6))
+    _, stream, _, _ = stream_of(dt, q, qd, qdd, 0.001)
+    mid = stream[12]
+    p_a, p_mid = robot.tool_pose(q_a).translation, robot.tool_pose(mid).translation
+    swing = np.linalg.norm(p_mid - p_a)
+    assert swing > 0.010
+    u = (p_mid - p_a) / swing
+    yaw = float(np.arctan2(u[1], u[0]))
+
+    def model_at(offset):
+        centre = p_a + u * offset
+        return CollisionModel.build(robot, None, [Box("post", centre, [0.04, 0.04, 0.3], yaw)])
+
+    def waypoint_clearance(offset):
+        return model_at(offset).distances(q_a).min() - 0.012
+
+    offset = brentq(waypoint_clearance, 0.02, 0.3, xtol=1e-6)
+    coll = CollisionConstraint(model_at(offset), margin, 3, t_step_s=dt)
+    at_waypoints = check_feasibility(
+        q, qd, qdd, dt, q_min=robot.q_min, q_max=robot.q_max, qd_max=robot.qd_max,
+        qdd_max=robot.qdd_max, qddd_max=robot.qddd_max, start_q=q_a, goal_q=q_a,
+        collision=coll, margin_m=margin,
+    )  # fmt: skip
+    assert at_waypoints.violations["collision"] == 0.0
+    assert at_waypoints.clearance.distance_m == pytest.approx(0.012, abs=1e-5)
+    on_stream = check_feasibility(
+        q, qd, qdd, dt, q_min=robot.q_min, q_max=robot.q_max, qd_max=robot.qd_max,
+        qdd_max=robot.qdd_max, qddd_max=robot.qddd_max, start_q=q_a, goal_q=q_a,
+        collision=coll, margin_m=margin, stream_period_s=0.001,
+    )  # fmt: skip
+    assert not on_stream.feasible
+    assert on_stream.violations["collision"] > 0.003
+    c = on_stream.clearance
+    assert 0.0 < c.time_s < dt and c.period_s == 0.001
+    assert c.pair.endswith("|post")
+    assert "collision" in on_stream.details and c.pair in on_stream.details["collision"]
+    # the planner's stream rows see the same dip
+    rows = CollisionConstraint(model_at(offset), margin, 3, t_step_s=dt, stream_period_s=0.001)
+    cv = rows.values(q, qd, qdd)
+    assert cv.worst_violation == pytest.approx(on_stream.violations["collision"], abs=1e-9)

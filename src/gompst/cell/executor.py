@@ -6,18 +6,21 @@ A trajectory file (``gompst.planner.trajectory.Trajectory``: waypoints ``(q, q̇
 the robot's joint position and velocity limits, and run once per trial with that trial's
 physics drawn from ``conf/cell`` (``numpy.random.default_rng([seed, trial])``). The block is
 held at the start configuration, the motion runs, then the last waypoint is held for
-``hold_s`` so late failures show.
+``hold_s`` so late failures show. With obstacles, every trial also reports its clearance
+(:mod:`gompst.cell.clearance`): the smallest distance between the executed arm, gripper and held
+block and the obstacles, so tracking error and block slip show against the plan's margin.
 """
 
 from __future__ import annotations
 
 import enum
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from gompst.cell.clearance import Clearance, ClearanceMeter, StepRecorder
 from gompst.cell.lift import CellInputError
 from gompst.cell.params import CellParams
 from gompst.cell.scene import CellScene, build_scene
@@ -46,7 +49,9 @@ class TrialResult:
     was lost, no cup holding; ``t_drop_s``: the drop confirmed, block 10 mm away), else
     COLLISION if arm, gripper or block touched an obstacle (``collided_with`` = (body, obstacle),
     ``t_collision_s``), else TORQUE_SATURATION if any commanded torque hit the UR5's limits, else
-    HELD. A collision that happens before a drop makes the outcome COLLISION.
+    HELD. A collision that happens before a drop makes the outcome COLLISION. ``clearance``: the
+    executed bodies' smallest distance to the obstacles (its ``time_s`` from the motion start;
+    None without obstacles).
     """
 
     outcome: Outcome
@@ -60,10 +65,15 @@ class TrialResult:
     tracking_error_rad: float
     motion_time_s: float
     t_drop_s: float | None = None
+    clearance: Clearance | None = None
 
     @property
     def success(self) -> bool:
         return self.outcome is Outcome.HELD
+
+    @property
+    def min_clearance_m(self) -> float | None:
+        return None if self.clearance is None else self.clearance.distance_m
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -76,6 +86,10 @@ class TrialResult:
             "saturated_steps": self.saturated_steps,
             "max_torque_ratio": round(self.max_torque_ratio, 4),
             "tracking_error_rad": round(self.tracking_error_rad, 6),
+            "min_clearance_m": self.min_clearance_m,
+            "clearance_at": None
+            if self.clearance is None
+            else f"{self.clearance.body}|{self.clearance.obstacle}",
         }
 
 
@@ -132,6 +146,7 @@ class Executor:
         self.density = float(density_kg_m3)
         self.hold_s = float(hold_s)
         self._scenes: dict[float, CellScene] = {}
+        self._meters: dict[float, ClearanceMeter] = {}
 
     def scene(self, mass_kg: float) -> CellScene:
         key = round(float(mass_kg), 6)
@@ -139,6 +154,16 @@ class Executor:
             block = BlockSpec.steel(key, self.footprint_m, self.density)
             self._scenes[key] = build_scene(self.robot, block, self.obstacles, self.cell)
         return self._scenes[key]
+
+    def clearance_meter(self, mass_kg: float) -> ClearanceMeter | None:
+        """The clearance meter of the block of ``mass_kg`` (None without obstacles)."""
+        if not self.obstacles:
+            return None
+        key = round(float(mass_kg), 6)
+        if key not in self._meters:
+            block = BlockSpec.steel(key, self.footprint_m, self.density)
+            self._meters[key] = ClearanceMeter(self.robot, block.size_m, self.obstacles)
+        return self._meters[key]
 
     def run_trial(
         self,
@@ -155,16 +180,25 @@ class Executor:
         rng = np.random.default_rng([int(seed), int(trial)])
         physics = self.cell.sample_trial(rng)
         setpoints = resample(traj, self.cell.command_period_s)
+        scene = self.scene(mass_kg)
+        meter = self.clearance_meter(mass_kg)
+        recorder = None if meter is None else StepRecorder(scene, observer)
         record = simulate(
-            self.scene(mass_kg),
+            scene,
             physics,
             setpoints,
             rng,
             hold_after_s=self.hold_s,
             stop_after_failure_s=None if keep_record else 0.05,
-            observer=observer,
+            observer=observer if recorder is None else recorder,
         )
         t0 = record.motion_start_s
+        clearance = None
+        if meter is not None:
+            # the block counts while it is held (until the grasp is lost)
+            c = meter.measure(recorder, record.t_separation_s)
+            if c is not None:
+                clearance = replace(c, time_s=c.time_s - t0)
         t_fail = None if record.t_separation_s is None else record.t_separation_s - t0
         col = record.collision
         t_col = None if col is None else col[0] - t0
@@ -188,6 +222,7 @@ class Executor:
             tracking_error_rad=record.tracking_error_rad,
             motion_time_s=setpoints.duration_s,
             t_drop_s=None if record.t_drop_s is None else record.t_drop_s - t0,
+            clearance=clearance,
         )
         return result, (record if keep_record else None)
 

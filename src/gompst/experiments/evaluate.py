@@ -4,7 +4,8 @@ Each :class:`~gompst.experiments.cases.EvalCase` (a trajectory and a block mass)
 ``experiment.trials`` times by ``gompst.cell.executor.execute`` with per-trial randomisation drawn
 from the case's own seed (:meth:`EvalCase.seed`), so results do not depend on the order of the
 cases or on the number of workers. One row per trial goes to the trials table
-(:data:`TRIAL_COLUMNS`); a case whose plan is missing (infeasible or failed) has no trials, and a
+(:data:`TRIAL_COLUMNS`; ``min_clearance_m``: the executed bodies' smallest distance to the
+obstacles, :mod:`gompst.cell.clearance`); a case whose plan is missing (infeasible or failed) has no trials, and a
 case whose execution raises is one row with ``outcome = "error"`` and the reason.
 """
 
@@ -36,6 +37,7 @@ TRIAL_COLUMNS = (
     "success",
     "t_fail_s",
     "collided_with",
+    "min_clearance_m",
     "motion_time_s",
     "reason",
 )
@@ -108,6 +110,7 @@ def evaluate_case(task: EvalTask, cfg: DictConfig, robot: Any, context: EvalCont
                 "collided_with": ",".join(collided)
                 if isinstance(collided, list | tuple)
                 else collided,
+                "min_clearance_m": getattr(trial, "min_clearance_m", None),
                 "motion_time_s": getattr(trial, "motion_time_s", traj.motion_time_s),
                 "reason": "",
             }

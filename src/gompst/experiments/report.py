@@ -35,6 +35,7 @@ TABLE1_COLUMNS = (
     "success_rate",
     "motion_time_s",
     "compute_time_s",
+    "min_clearance_m",
 )
 
 
@@ -54,10 +55,15 @@ def summarise(cases: ExperimentCases, plans: pd.DataFrame, trials: pd.DataFrame)
     Columns :data:`TABLE1_COLUMNS` plus ``variant`` (the :class:`Variant`), ``plans``
     (problems planned for that cell), ``feasible_plans`` and ``errors`` (executions that raised).
     ``success_rate`` is NaN where no trial ran, ``motion_time_s`` / ``compute_time_s`` where no
-    plan is feasible.
+    plan is feasible. ``min_clearance_m``: the smallest executed clearance of those trials (m,
+    between the simulated robot, gripper and held block and the obstacles; NaN where none ran).
     """
     _require(plans, ("plan_id", "feasible", "motion_time_s", "compute_time_s"), "plans table")
-    _require(trials, ("plan_id", "mass_kg", "trial", "success", "outcome"), "trials table")
+    _require(
+        trials,
+        ("plan_id", "mass_kg", "trial", "success", "outcome", "min_clearance_m"),
+        "trials table",
+    )
     by_plan = plans.set_index("plan_id")
     rows = []
     for variant in cases.variants:
@@ -89,6 +95,7 @@ def summarise(cases: ExperimentCases, plans: pd.DataFrame, trials: pd.DataFrame)
                     "success_rate": successes / n_trials if n_trials else math.nan,
                     "motion_time_s": _mean(feasible["motion_time_s"]),
                     "compute_time_s": _mean(feasible["compute_time_s"]),
+                    "min_clearance_m": _min(t["min_clearance_m"]),
                     "variant": variant,
                     "plans": len(plan_ids),
                     "feasible_plans": len(feasible),
@@ -98,6 +105,11 @@ def summarise(cases: ExperimentCases, plans: pd.DataFrame, trials: pd.DataFrame)
     table = pd.DataFrame(rows)
     table["h"] = table["h"].astype("Int64")
     return table
+
+
+def _min(values: pd.Series) -> float:
+    values = pd.to_numeric(values, errors="coerce").dropna()
+    return float(values.min()) if len(values) else math.nan
 
 
 def _mean(values: pd.Series) -> float:
