@@ -1,8 +1,9 @@
 """Randomised robustness: seeded random start/goal pairs with random boxes.
 
 Every result must be either a trajectory that passes the independent feasibility check (re-run
-here with an *exact*, all-pairs collision model built separately from the planner's) or a clear
-"infeasible" with a reason — never an exception, never NaN.
+here with an *exact*, all-pairs collision model built separately from the planner's, on the 1 ms
+resampling of the setpoint stream: the margin, less the check's 0.1 mm tolerance, holds between
+the waypoints too) or a clear "infeasible" with a reason — never an exception, never NaN.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from gompst.robot.collision import Box, CollisionModel
 from gompst.robot.model import BlockSpec
 
 MARGIN = 0.01
+STREAM_PERIOD_S = 0.001  # the independent check's resampling, finer than the 8 ms servo stream
 
 
 def random_problem(robot, rng: np.random.Generator, max_boxes: int) -> Problem:
@@ -107,9 +109,14 @@ def _run(robot, planner_settings, qp_cache, seed, max_boxes, shear_model_path):
         goal_q=problem.goal.q,
         collision=exact,
         margin_m=MARGIN,
+        stream_period_s=STREAM_PERIOD_S,
         suction=suction,
     )
     assert rep.feasible, rep.reason
+    assert rep.tolerances.get("collision", 1e-4) <= 1e-4  # margin − 0.1 mm at most
+    if exact is not None:
+        assert rep.clearance.period_s == STREAM_PERIOD_S
+        assert rep.clearance.distance_m >= MARGIN - 1e-4
     return "feasible"
 
 
