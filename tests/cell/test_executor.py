@@ -80,7 +80,8 @@ def test_collision_with_an_obstacle_is_reported(robot, cell, runner):
     assert result.outcome is Outcome.COLLISION
     assert result.collided_with == ("block", "post")
     assert result.min_clearance_m < 0.0  # the executed block penetrates the post
-    assert result.clearance.body == "block" and result.clearance.obstacle == "post"
+    assert result.clearance.body == "block"
+    assert result.clearance.obstacle == "post"
 
 
 def test_executed_clearance_matches_the_planners_model_at_rest(robot, cell, runner):

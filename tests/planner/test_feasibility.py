@@ -202,9 +202,10 @@ def test_a_dip_between_two_safe_waypoints_is_rejected(robot):
     assert not on_stream.feasible
     assert on_stream.violations["collision"] > 0.003
     c = on_stream.clearance
-    assert 0.0 < c.time_s < dt and c.period_s == 0.001
+    assert 0.0 < c.time_s < dt
+    assert c.period_s == 0.001
     assert c.pair.endswith("|post")
-    assert "collision" in on_stream.details and c.pair in on_stream.details["collision"]
+    assert c.pair in on_stream.details["collision"]
     # the planner's stream rows see the same dip
     rows = CollisionConstraint(model_at(offset), margin, 3, t_step_s=dt, stream_period_s=0.001)
     cv = rows.values(q, qd, qdd)

@@ -25,8 +25,8 @@ class PlannerSettings:
     request's ``t_step``): the period of the interpolated setpoint stream on which the rows and
     the final check keep the margin (None: the waypoints only). ``max_motion_time_s`` (s) caps
     the horizon search; ``horizon_growth`` (> 1), ``horizon_gallop``, ``cold_retries`` and
-    ``warm_from_failures`` steer it (:func:`gompst.planner.horizon.search_horizon`); ``reference_start``,
-    ``scaled_estimate`` and ``min_acceleration_estimate`` choose its start
+    ``warm_from_failures`` steer it (:func:`gompst.planner.horizon.search_horizon`);
+    ``reference_start``, ``scaled_estimate`` and ``min_acceleration_estimate`` choose its start
     (:mod:`gompst.planner.horizon`). ``capacity_block``: waypoints of a compiled QP come in
     multiples of it. ``solver`` must be ``CLARABEL``; ``solver_options`` go to every QP solve.
     ``sqp``: :class:`~gompst.planner.sqp.SQPSettings`. Raises ``ValueError`` for a value out of
