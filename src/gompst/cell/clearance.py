@@ -71,8 +71,7 @@ class ClearanceMeter:
         self, robot: RobotModel, block_size_m: Sequence[float], obstacles: Sequence[Any]
     ) -> None:
         boxes = [
-            o if isinstance(o, Box) else Box(o.name, o.center, o.size, o.yaw_rad)
-            for o in obstacles
+            o if isinstance(o, Box) else Box(o.name, o.center, o.size, o.yaw_rad) for o in obstacles
         ]
         self.obstacles = tuple(boxes)
         # arm and gripper only: the block is measured at its own simulated pose

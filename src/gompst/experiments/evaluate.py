@@ -6,7 +6,8 @@ from the case's own seed (:meth:`EvalCase.seed`), so results do not depend on th
 cases or on the number of workers. One row per trial goes to the trials table
 (:data:`TRIAL_COLUMNS`; ``min_clearance_m``: the executed bodies' smallest distance to the
 obstacles, :mod:`gompst.cell.clearance`); a case whose plan is missing (infeasible or failed)
-has no trials, and a case whose execution raises is one row with ``outcome = "error"`` and the reason.
+has no trials, and a case whose execution raises is one row with ``outcome = "error"`` and the
+reason.
 """
 
 from __future__ import annotations
