@@ -483,6 +483,7 @@ stages:
         - src/gompst/planner/trajectory.py
         - src/gompst/robot/collision.py
         - src/gompst/robot/ik.py
+        - src/gompst/robot/interpolation.py
         - src/gompst/robot/model.py
         - src/gompst/experiments/cases.py
         - src/gompst/experiments/evaluate.py
@@ -520,6 +521,7 @@ stages:
       deps:
         - stages/report.py
         - src/gompst/cell/calibration.py
+        - src/gompst/cell/clearance.py
         - src/gompst/cell/executor.py
         - src/gompst/cell/lift.py
         - src/gompst/cell/params.py
@@ -533,6 +535,7 @@ stages:
         - src/gompst/problem.py
         - src/gompst/robot/collision.py
         - src/gompst/robot/ik.py
+        - src/gompst/robot/interpolation.py
         - src/gompst/config.py
         - src/gompst/inputfiles.py
         - src/gompst/constraints/base.py
