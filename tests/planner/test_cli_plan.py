@@ -121,3 +121,28 @@ def test_goal_in_collision_exits_3(tmp_path, capsys, robot):
     assert "goal" in payload["reason"]
     assert "collision" in payload["reason"]
     assert not out.exists()
+
+
+def test_plan_breaking_the_margin_between_waypoints_exits_3(tmp_path, capsys, monkeypatch):
+    """Planner rows at the waypoints only (the behaviour before issue 23), the final check on the
+    1 ms setpoint stream as configured: J-GOMP's 0.9 m plan dips ~4 mm into the margin between
+    waypoints, and ``gompst plan`` refuses it, naming the instant and the pair."""
+    import gompst.constraints.collision as collision
+
+    class WaypointRowsOnly(collision.CollisionConstraint):
+        def __init__(self, *args, **kwargs):
+            kwargs["stream_period_s"] = None
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(collision, "CollisionConstraint", WaypointRowsOnly)
+    out = tmp_path / "traj.npz"
+    code, payload, _ = _run(
+        capsys, "--problem", PAPER / "transport_0.9m.yaml", "--planner", "jgomp", "--out", out
+    )
+    assert code == EXIT_INFEASIBLE
+    assert payload["feasible"] is False
+    assert "final check failed" in payload["reason"]
+    assert "collision violated" in payload["reason"]
+    assert "setpoint" in payload["reason"]
+    assert "|obstacle" in payload["reason"]
+    assert not out.exists()
