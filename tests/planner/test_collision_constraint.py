@@ -84,7 +84,7 @@ def test_stream_is_the_executors_resampling(robot, scene):
     q, qd, qdd = _moving(robot, np.random.default_rng(1))
     _, expected, _, _ = stream_of(T_STEP, q, qd, qdd, PERIOD)
     np.testing.assert_allclose(c.stream(q, qd, qdd), expected, atol=1e-12)
-    assert c.jacobian_columns == tuple(range(18))
+    assert c.jacobian_columns == tuple(range(6))
 
 
 @pytest.mark.parametrize("margin", [0.3, 0.02])
@@ -119,12 +119,17 @@ def test_stream_rows_are_each_steps_worst_samples(robot, scene, seed, margin):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_stream_jacobian_matches_finite_differences(robot, scene, seed):
-    """∂(row)/∂(q, q̇, q̇̇) of both window waypoints, against central differences of the row's
+    """∂(row)/∂(q, q̇, q̈) of both window waypoints, against central differences of the row's
     distance at its own sample (fixed pair and sample)."""
     from gompst.robot.interpolation import hermite_weights
 
-    c = CollisionConstraint(scene, 0.0, 2, t_step_s=T_STEP, stream_period_s=PERIOD)
+    c = CollisionConstraint(
+        scene, 0.0, 2, t_step_s=T_STEP, stream_period_s=PERIOD, velocity_terms=True
+    )
     q, qd, qdd = _moving(robot, np.random.default_rng(10 + seed), n=3)
+    planner_rows = CollisionConstraint(scene, 0.0, 2, t_step_s=T_STEP, stream_period_s=PERIOD)
+    q_only = planner_rows.evaluate(q, qd, qdd)
+    assert planner_rows.jacobian_columns == tuple(range(6))
     cv = c.evaluate(q, qd, qdd)
     labels = c.values(q, qd, qdd).labels
     x = np.concatenate([q, qd, qdd], axis=1)  # (n, 18)
@@ -157,6 +162,11 @@ def test_stream_jacobian_matches_finite_differences(robot, scene, seed):
                 xm[wp, k] -= eps
                 num[k] = -(dist(xp) - dist(xm)) / (2 * eps)
             np.testing.assert_allclose(cv.jacobian[row, slot], num, atol=2e-5, rtol=1e-3)
+            # the planner's rows: the same q partials, nothing in the q̇, q̈ columns
+            np.testing.assert_allclose(
+                q_only.jacobian[row, slot, :6], num[:6], atol=2e-5, rtol=1e-3
+            )
+            assert np.all(q_only.jacobian[row, slot, 6:] == 0.0)
 
 
 def test_lever_arms_bound_the_distance_change(robot, scene):

@@ -31,8 +31,12 @@ collision model. The chosen rows are then re-measured at their samples with ``ne
 ``q(τ) = Σ_b w_b(τ) c_b`` with ``c = (q_g, h q̇_g, h² q̈_g, q_{g+1}, h q̇_{g+1}, h² q̈_{g+1})``
 (:func:`~gompst.robot.interpolation.hermite_weights`), so the row's derivative with respect to
 waypoint ``g``'s ``(q, q̇, q̈)`` is ``−∂d/∂q · (w₀, h w₁, h² w₂)`` and with respect to ``g+1``'s
-``−∂d/∂q · (w₃, h w₄, h² w₅)``, with ``∂d/∂q = −nᵀ J_p(q)`` the collision model's gradient. With
-``S = 1`` only the ``q`` columns are non-zero (:attr:`jacobian_columns` tells the planner so).
+``−∂d/∂q · (w₃, h w₄, h² w₅)``, with ``∂d/∂q = −nᵀ J_p(q)`` the collision model's gradient.
+The planner keeps only the ``q`` partials (``w₀``, ``w₃``; :attr:`jacobian_columns` tells it
+so): with all 18 columns of both waypoints a row couples 36 QP variables instead of 12, which made
+the QPs' compilation 7× and their solves 3.5× slower (a GOMP-ST plan of the 0.9 m problem, 33 s
+instead of 5 s — docs/planner.md). The omitted terms are small (``h w₁ ≤ 0.004`` s) and the SQP
+judges every step by the exact values, so an inexact Jacobian costs at most extra iterations.
 """
 
 from __future__ import annotations
@@ -58,7 +62,9 @@ class CollisionConstraint:
     ``distances_batch(q (N, 6), nearest) -> (N, P)``, ``distances_and_gradients_batch(q,
     nearest) -> (N, P), (N, P, 6)`` and ``pair_names`` (P,)). ``margin_m`` in metres.
     ``t_step_s`` / ``stream_period_s`` (s): the waypoint spacing and the stream's sample period
-    (which must divide it); ``stream_period_s=None``: the waypoints only. Raises ``ValueError``.
+    (which must divide it); ``stream_period_s=None``: the waypoints only. ``velocity_terms``: the
+    Jacobian also in the window's ``q̇, q̈`` columns (exact; see the module docstring for why the
+    planner leaves them out). Raises ``ValueError``.
     """
 
     name = "collision"
@@ -71,6 +77,7 @@ class CollisionConstraint:
         *,
         t_step_s: float | None = None,
         stream_period_s: float | None = None,
+        velocity_terms: bool = False,
     ) -> None:
         if not np.isfinite(margin_m):
             raise ValueError(f"collision margin must be finite, got {margin_m}")
@@ -92,13 +99,14 @@ class CollisionConstraint:
             self.samples = substeps(t_step_s, stream_period_s)
             self.t_step_s = float(t_step_s)
         self.stream_period_s = None if self.samples == 1 else float(stream_period_s)
+        self.velocity_terms = bool(velocity_terms) and self.samples > 1
         # (S, 6) interpolation weights of the samples s/S of a step
         self._weights = hermite_weights(np.arange(self.samples) / self.samples)
 
     @property
     def jacobian_columns(self) -> tuple[int, ...]:
-        """State columns the rows depend on: ``q`` at waypoints, all 18 on the stream."""
-        return tuple(range(6)) if self.samples == 1 else tuple(range(STATE_DIM))
+        """State columns the rows' Jacobian fills: ``q`` only, unless ``velocity_terms``."""
+        return tuple(range(STATE_DIM)) if self.velocity_terms else tuple(range(6))
 
     # ------------------------------------------------------------------ the stream
     def stream(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
@@ -198,7 +206,7 @@ class CollisionConstraint:
                 w = self._weights[(sample % self.samples).reshape(m)]
                 scale = np.array([1.0, h, h * h])
                 for slot in (0, 1):
-                    for b in range(3):
+                    for b in range(3 if self.velocity_terms else 1):
                         col = slice(6 * b, 6 * b + 6)
                         jac[:, slot, col] = -gk * (w[:, 3 * slot + b] * scale[b])[:, None]
         step = np.repeat(np.arange(n), self.k)
