@@ -113,8 +113,11 @@ def test_stream_rows_are_each_steps_worst_samples(robot, scene, seed, margin):
         assert compared == 2 * n
     np.testing.assert_array_equal(cv.index[:, 0], np.repeat(np.arange(n), 2))
     np.testing.assert_array_equal(cv.index[:, 1], np.minimum(np.repeat(np.arange(n), 2) + 1, n - 1))
+    # a linearisation re-measures its rows: the same where exact, never below a bound
     ev = c.evaluate(q, qd, qdd)
-    np.testing.assert_allclose(ev.value, cv.value, atol=1e-12)
+    near = -cv.value < margin + EXACT_WITHIN_M
+    np.testing.assert_allclose(ev.value[near], cv.value[near], atol=1e-12)
+    assert np.all(-ev.value >= -cv.value - 1e-12)
 
 
 @pytest.mark.parametrize("seed", range(4))

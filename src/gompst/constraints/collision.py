@@ -24,8 +24,7 @@ every iteration, and the independent feasibility check re-evaluates *all* pairs 
 nearer waypoint, :attr:`~gompst.robot.collision.CollisionModel.lever_arms`) clears most stream
 samples, and only the (sample, pair) entries it cannot clear to ``margin + EXACT_WITHIN_M`` are
 measured with coal. So a sample violates the margin in the rows exactly when it does in the
-collision model. The chosen rows are then re-measured at their samples with ``nearest=K``
-(values and gradients).
+collision model. A linearisation re-measures the chosen rows at their samples with gradients.
 
 **Jacobian.** An interpolated configuration is linear in the step's end states,
 ``q(τ) = Σ_b w_b(τ) c_b`` with ``c = (q_g, h q̇_g, h² q̈_g, q_{g+1}, h q̇_{g+1}, h² q̈_{g+1})``
@@ -49,9 +48,10 @@ from gompst.robot.interpolation import hermite_weights, substeps
 __all__ = ["EXACT_WITHIN_M", "CollisionConstraint"]
 
 #: Stream samples whose distance may be below ``margin + EXACT_WITHIN_M`` (m) are measured; the
-#: others keep a rigorous lower bound. Rows within it are exact where the QP may make them active
-#: in one step (a trust-region step moves a body a few mm at most).
-EXACT_WITHIN_M = 0.01
+#: others keep a rigorous lower bound (a linearisation re-measures its rows exactly). 3 mm: rows
+#: that late, small SQP steps can make active are exact; 1 cm measured 60 % more coal queries per
+#: evaluation and no fewer QPs per plan (docs/planner.md).
+EXACT_WITHIN_M = 0.003
 
 
 class CollisionConstraint:
@@ -185,16 +185,19 @@ class CollisionConstraint:
             sample = np.repeat(np.arange(n)[:, None], self.k, axis=1)
         else:
             stream = self.stream(q, qd, qdd)
-            pairs, sample = self._select(self._stream_distances(q, stream), n)
-            # the chosen rows re-measured at their own samples (K nearest exact there)
-            at, where = np.unique(sample, return_inverse=True)
-            where = where.reshape(sample.shape)
+            dist = self._stream_distances(q, stream)
+            pairs, sample = self._select(dist, n)
+            dk, gk = dist[sample, pairs], None
             if gradients:
-                d, grad = self.model.distances_and_gradients_batch(stream[at], nearest=self.k)
+                # the chosen rows re-measured at their own samples, with gradients (exact also
+                # where the screen kept a bound)
+                at, where = np.unique(sample, return_inverse=True)
+                where = where.reshape(sample.shape)
+                only = np.zeros((at.size, dist.shape[1]), dtype=bool)
+                only[where, pairs] = True
+                d, grad = self.model.distances_and_gradients_batch(stream[at], only=only)
+                dk = np.asarray(d)[where, pairs]
                 gk = np.asarray(grad)[where, pairs]
-            else:
-                d, gk = self.model.distances_batch(stream[at], nearest=self.k), None
-            dk = np.asarray(d)[where, pairs]
         jac = np.zeros((m, 2 if self.samples > 1 else 1, STATE_DIM))
         if gk is not None:
             gk = gk.reshape(m, 6)

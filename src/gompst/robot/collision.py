@@ -422,11 +422,11 @@ class CollisionModel:
         return self._query(q, gradients=False, nearest=nearest, only=only)[0]
 
     def distances_and_gradients_batch(
-        self, q: np.ndarray, nearest: int | None = None
+        self, q: np.ndarray, nearest: int | None = None, only: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Signed distances (N, P) m and gradients (N, P, 6) m/rad for ``q`` (N, 6);
-        ``nearest`` as in :meth:`distances_batch`."""
-        d, g = self._query(q, gradients=True, nearest=nearest)
+        ``nearest`` and ``only`` as in :meth:`distances_batch`."""
+        d, g = self._query(q, gradients=True, nearest=nearest, only=only)
         return d, g
 
     def min_distance(self, q: np.ndarray) -> tuple[float, str]:
