@@ -51,6 +51,7 @@ TABLE1_COLUMNS = [
     "success_rate",
     "motion_time_s",
     "compute_time_s",
+    "min_clearance_m",
 ]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -117,11 +117,14 @@ class CollisionConstraint:
             return q
         h = self.t_step_s
         qd, qdd = np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)
-        ends = np.stack(
-            [q[:-1], h * qd[:-1], h * h * qdd[:-1], q[1:], h * qd[1:], h * h * qdd[1:]], axis=1
-        )  # (N−1, 6 terms, 6 joints)
-        inner = (self._weights[None, :, :] @ ends).reshape(-1, q.shape[1])
-        return np.concatenate([inner, q[-1:]], axis=0)
+        ends = (q[:-1], h * qd[:-1], h * h * qdd[:-1], q[1:], h * qd[1:], h * h * qdd[1:])
+        # elementwise sums in a fixed order, not a matmul: BLAS kernels may round differently
+        # with the thread count or alignment, and plans must not depend on the worker layout
+        w = self._weights
+        inner = w[None, :, 0, None] * ends[0][:, None, :]
+        for b in range(1, 6):
+            inner = inner + w[None, :, b, None] * ends[b][:, None, :]
+        return np.concatenate([inner.reshape(-1, q.shape[1]), q[-1:]], axis=0)
 
     def _stream_distances(self, q: np.ndarray, stream: np.ndarray) -> np.ndarray:
         """((N−1)·S + 1, P) distances on the stream: exact (within the model's broad phase)
@@ -137,9 +140,18 @@ class CollisionConstraint:
             return at_waypoints
         arms = np.asarray(self.model.lever_arms)  # (P, 6)
         inner = stream[:-1].reshape(n - 1, s, -1)  # (N−1, S, 6)
+
+        def motion_bound(a: np.ndarray) -> np.ndarray:
+            """(N−1, S, P) Σ_j arms[p, j] |q_j(s) − a_j| (elementwise, as in :meth:`stream`)."""
+            dq = np.abs(inner - a[:, None, :])
+            total = dq[..., 0, None] * arms[:, 0]
+            for j in range(1, dq.shape[-1]):
+                total = total + dq[..., j, None] * arms[:, j]
+            return total
+
         bound = np.maximum(
-            at_waypoints[:-1, None, :] - np.abs(inner - q[:-1, None, :]) @ arms.T,
-            at_waypoints[1:, None, :] - np.abs(inner - q[1:, None, :]) @ arms.T,
+            at_waypoints[:-1, None, :] - motion_bound(q[:-1]),
+            at_waypoints[1:, None, :] - motion_bound(q[1:]),
         ).reshape((n - 1) * s, -1)
         bound[::s] = at_waypoints[:-1]  # sample 0 of a step is its waypoint: exact already
         need = bound < self.margin_m + EXACT_WITHIN_M
