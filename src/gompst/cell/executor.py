@@ -198,7 +198,9 @@ class Executor:
             # the block counts while it is held (until the grasp is lost)
             c = meter.measure(recorder, record.t_separation_s)
             if c is not None:
-                clearance = replace(c, time_s=c.time_s - t0)
+                # to 1 µm: the last digits (~1e-12 m, coal's GJK at its 1e-9 tolerance) were
+                # measured to differ between worker layouts, and the trials table must not
+                clearance = replace(c, distance_m=round(c.distance_m, 6), time_s=c.time_s - t0)
         t_fail = None if record.t_separation_s is None else record.t_separation_s - t0
         col = record.collision
         t_col = None if col is None else col[0] - t0
