@@ -6,22 +6,26 @@ A trajectory file (``gompst.planner.trajectory.Trajectory``: waypoints ``(q, q̇
 the robot's joint position and velocity limits, and run once per trial with that trial's
 physics drawn from ``conf/cell`` (``numpy.random.default_rng([seed, trial])``). The block is
 held at the start configuration, the motion runs, then the last waypoint is held for
-``hold_s`` so late failures show.
+``hold_s`` so late failures show. With obstacles, every trial also reports its clearance
+(:mod:`gompst.cell.clearance`): the smallest distance between the executed arm, gripper and held
+block and the obstacles, so tracking error and block slip show against the plan's margin.
 """
 
 from __future__ import annotations
 
 import enum
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from gompst.cell.clearance import Clearance, ClearanceMeter, StepRecorder
 from gompst.cell.lift import CellInputError
 from gompst.cell.params import CellParams
 from gompst.cell.scene import CellScene, build_scene
 from gompst.cell.simulate import RunRecord, Setpoints, StepObserver, simulate
+from gompst.robot.interpolation import stream_of
 from gompst.robot.model import BlockSpec, RobotModel
 
 DEFAULT_HOLD_S = 0.5
@@ -45,7 +49,9 @@ class TrialResult:
     was lost, no cup holding; ``t_drop_s``: the drop confirmed, block 10 mm away), else
     COLLISION if arm, gripper or block touched an obstacle (``collided_with`` = (body, obstacle),
     ``t_collision_s``), else TORQUE_SATURATION if any commanded torque hit the UR5's limits, else
-    HELD. A collision that happens before a drop makes the outcome COLLISION.
+    HELD. A collision that happens before a drop makes the outcome COLLISION. ``clearance``: the
+    executed bodies' smallest distance to the obstacles (its ``time_s`` from the motion start;
+    None without obstacles).
     """
 
     outcome: Outcome
@@ -59,10 +65,15 @@ class TrialResult:
     tracking_error_rad: float
     motion_time_s: float
     t_drop_s: float | None = None
+    clearance: Clearance | None = None
 
     @property
     def success(self) -> bool:
         return self.outcome is Outcome.HELD
+
+    @property
+    def min_clearance_m(self) -> float | None:
+        return None if self.clearance is None else self.clearance.distance_m
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -75,38 +86,19 @@ class TrialResult:
             "saturated_steps": self.saturated_steps,
             "max_torque_ratio": round(self.max_torque_ratio, 4),
             "tracking_error_rad": round(self.tracking_error_rad, 6),
+            "min_clearance_m": self.min_clearance_m,
+            "clearance_at": None
+            if self.clearance is None
+            else f"{self.clearance.body}|{self.clearance.obstacle}",
         }
 
 
 def resample(traj: Any, period_s: float) -> Setpoints:
     """Quintic Hermite resampling of a trajectory's waypoints at ``period_s`` (from t = 0 to the
-    end; the last setpoint is the last waypoint)."""
-    t_step = float(traj.t_step_s)
-    q, qd, qdd = (np.asarray(a, dtype=float) for a in (traj.q, traj.qd, traj.qdd))
-    horizon = q.shape[0] - 1
-    duration = horizon * t_step
-    n = int(np.floor(duration / period_s + 1e-9)) + 1
-    t = np.minimum(np.arange(n) * period_s, duration)
-    if t[-1] < duration - 1e-9:
-        t = np.append(t, duration)
-    seg = np.minimum((t / t_step + 1e-9).astype(int), max(horizon - 1, 0))
-    if horizon == 0:
-        return Setpoints(period_s, q[[0] * len(t)], qd[[0] * len(t)], qdd[[0] * len(t)])
-    tau = ((t - seg * t_step) / t_step)[:, None]
-    h = t_step
-    p0, v0, a0 = q[seg], qd[seg] * h, qdd[seg] * h * h
-    p1, v1, a1 = q[seg + 1], qd[seg + 1] * h, qdd[seg + 1] * h * h
-    # quintic Hermite basis in normalised time
-    c0 = p0
-    c1 = v0
-    c2 = a0 / 2.0
-    c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
-    c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
-    c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
-    pos = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
-    vel = c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
-    acc = 2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
-    return Setpoints(period_s, pos, vel / h, acc / (h * h))
+    end; the last setpoint is the last waypoint): :func:`gompst.robot.interpolation.stream_of`,
+    the stream the planner's collision rows and feasibility check evaluate too."""
+    _, pos, vel, acc = stream_of(traj.t_step_s, traj.q, traj.qd, traj.qdd, period_s)
+    return Setpoints(period_s, pos, vel, acc)
 
 
 def check_trajectory(traj: Any, robot: RobotModel) -> None:
@@ -154,6 +146,7 @@ class Executor:
         self.density = float(density_kg_m3)
         self.hold_s = float(hold_s)
         self._scenes: dict[float, CellScene] = {}
+        self._meters: dict[float, ClearanceMeter] = {}
 
     def scene(self, mass_kg: float) -> CellScene:
         key = round(float(mass_kg), 6)
@@ -161,6 +154,16 @@ class Executor:
             block = BlockSpec.steel(key, self.footprint_m, self.density)
             self._scenes[key] = build_scene(self.robot, block, self.obstacles, self.cell)
         return self._scenes[key]
+
+    def clearance_meter(self, mass_kg: float) -> ClearanceMeter | None:
+        """The clearance meter of the block of ``mass_kg`` (None without obstacles)."""
+        if not self.obstacles:
+            return None
+        key = round(float(mass_kg), 6)
+        if key not in self._meters:
+            block = BlockSpec.steel(key, self.footprint_m, self.density)
+            self._meters[key] = ClearanceMeter(self.robot, block.size_m, self.obstacles)
+        return self._meters[key]
 
     def run_trial(
         self,
@@ -177,16 +180,27 @@ class Executor:
         rng = np.random.default_rng([int(seed), int(trial)])
         physics = self.cell.sample_trial(rng)
         setpoints = resample(traj, self.cell.command_period_s)
+        scene = self.scene(mass_kg)
+        meter = self.clearance_meter(mass_kg)
+        recorder = None if meter is None else StepRecorder(scene, observer)
         record = simulate(
-            self.scene(mass_kg),
+            scene,
             physics,
             setpoints,
             rng,
             hold_after_s=self.hold_s,
             stop_after_failure_s=None if keep_record else 0.05,
-            observer=observer,
+            observer=observer if recorder is None else recorder,
         )
         t0 = record.motion_start_s
+        clearance = None
+        if meter is not None:
+            # the block counts while it is held (until the grasp is lost)
+            c = meter.measure(recorder, record.t_separation_s)
+            if c is not None:
+                # to 1 µm: the last digits (~1e-12 m, coal's GJK at its 1e-9 tolerance) were
+                # measured to differ between worker layouts, and the trials table must not
+                clearance = replace(c, distance_m=round(c.distance_m, 6), time_s=c.time_s - t0)
         t_fail = None if record.t_separation_s is None else record.t_separation_s - t0
         col = record.collision
         t_col = None if col is None else col[0] - t0
@@ -210,6 +224,7 @@ class Executor:
             tracking_error_rad=record.tracking_error_rad,
             motion_time_s=setpoints.duration_s,
             t_drop_s=None if record.t_drop_s is None else record.t_drop_s - t0,
+            clearance=clearance,
         )
         return result, (record if keep_record else None)
 

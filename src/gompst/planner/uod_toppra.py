@@ -23,7 +23,7 @@ would use instead of an SQP: a fixed geometric path, retimed time-optimally.
    then the exact joint velocities at the steps and their step-average accelerations), the
    trapezoid rule's ~1e-4 rad end drift removed by a minimum-norm acceleration correction.
 4. **The independent check** (:func:`gompst.planner.feasibility.check_feasibility`: limits, jerk,
-   collision at every waypoint, the multimodal bound for ``-multimodal``) decides; a failure
+   collision on the setpoint stream, the multimodal bound for ``-multimodal``) decides; a failure
    slows the time law by ``slow_down`` and checks again, up to ``planner.max_motion_time_s``.
 """
 
@@ -459,6 +459,7 @@ def retime(
             goal_q=goal_q,
             collision=collision,
             margin_m=settings.collision_margin_m,
+            stream_period_s=settings.collision_check_period_s,
             suction=suction,
         )
         if report.feasible:
@@ -487,7 +488,7 @@ def plan_uod(resolved: Any, robot: RobotModel, settings: PlannerSettings, t0: fl
     cfg = settings.uod_toppra
     start_q, goal_q = resolved.start_q, resolved.goal_q
     suction = preset_suction_constraint(req, robot, dt)
-    collision = collision_constraint(req.problem, robot, req.mass_kg, settings)
+    collision = collision_constraint(req.problem, robot, req.mass_kg, settings, dt)
     checks = tuple(c for c in (suction,) if c is not None)
     timings: dict[str, float] = {}
 
