@@ -155,7 +155,9 @@ def test_retimed_motion_keeps_the_bound_and_clears_the_obstacles(
     for q, qd, qdd in ((traj.q, traj.qd, traj.qdd), (setpoints.q, setpoints.qd, setpoints.qdd)):
         cv = bound.values(q, qd, qdd)
         assert cv.worst_violation <= 1e-3
-    collision = collision_constraint(problem, robot, mass, planner_settings)
+    collision = collision_constraint(
+        problem, robot, mass, planner_settings, planner_settings.t_step_s
+    )
     margin = planner_settings.collision_margin_m
     assert collision.all_distances(setpoints.q).min() >= margin - 1e-3
     assert collision.all_distances(traj.q).min() >= margin
@@ -175,7 +177,9 @@ def test_the_suction_bound_slows_heavy_blocks(robot, planner_settings, analytic_
 def test_path_is_collision_free_with_the_coal_model(robot, planner_settings):
     problem = load_problem(PROBLEM)
     resolved = PlanRequest(problem, "uod-toppra", 2.2).resolve(robot, planner_settings)
-    collision = collision_constraint(problem, robot, 2.2, planner_settings)
+    collision = collision_constraint(
+        problem, robot, 2.2, planner_settings, planner_settings.t_step_s
+    )
     path = uod.up_over_down_path(
         robot,
         resolved.start_q,
