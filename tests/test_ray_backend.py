@@ -73,7 +73,7 @@ def _run_tiny(backend: str, root: Path) -> dict:
     params = _params(backend)
     # GOMP-ST's model is looked up in an empty folder, so its plans are error rows whether or not
     # this checkout holds the pipeline's models under data/
-    params["paths"]["models"] = str(root / "no-models")
+    params["paths"]["models"] = str(root.parent / "no-models")  # the same for both backends
     cfg = OmegaConf.create(params)
     collect_cfg = settings(cfg, "collect", CollectConfig)
     lifts = collect(collect_cfg, root / "raw", CellLift(params), False, backend_from_config(cfg, 2))
