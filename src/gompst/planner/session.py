@@ -301,6 +301,40 @@ def collision_constraint(
     )
 
 
+def check_plan(
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    t_step_s: float,
+    robot: RobotModel,
+    settings: PlannerSettings,
+    start_q: np.ndarray,
+    goal_q: np.ndarray,
+    collision=None,
+    suction: Sequence[TrajectoryConstraint] = (),
+) -> FeasibilityReport:
+    """The independent check of a planned trajectory (H+1, 6) against ``robot``'s limits, the
+    start and goal, ``collision`` on the setpoint stream (``settings``' margin and
+    ``collision_check_period_s``) and ``suction``: what every planner's answer must pass."""
+    return check_feasibility(
+        q,
+        qd,
+        qdd,
+        t_step_s,
+        q_min=robot.q_min,
+        q_max=robot.q_max,
+        qd_max=robot.qd_max,
+        qdd_max=robot.qdd_max,
+        qddd_max=robot.qddd_max,
+        start_q=start_q,
+        goal_q=goal_q,
+        collision=collision,
+        margin_m=settings.collision_margin_m,
+        stream_period_s=settings.collision_check_period_s,
+        suction=suction,
+    )
+
+
 def rest_violation(
     constraints: Sequence[TrajectoryConstraint], start_q: np.ndarray, goal_q: np.ndarray
 ) -> tuple[str, float] | None:
@@ -656,22 +690,16 @@ class PlanSession:
         )
 
     def _final_check(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> FeasibilityReport:
-        robot = self.robot
-        return check_feasibility(
+        return check_plan(
             q,
             qd,
             qdd,
             self.dt,
-            q_min=robot.q_min,
-            q_max=robot.q_max,
-            qd_max=robot.qd_max,
-            qdd_max=robot.qdd_max,
-            qddd_max=robot.qddd_max,
-            start_q=self.start_q,
-            goal_q=self.goal_q,
+            self.robot,
+            self.settings,
+            self.start_q,
+            self.goal_q,
             collision=self.collision,
-            margin_m=self.settings.collision_margin_m,
-            stream_period_s=self.settings.collision_check_period_s,
             suction=self.suction_checks,
         )
 

@@ -44,7 +44,7 @@ from toppra.constraint import (
 )
 
 from gompst.constraints.suction_polytope import SuctionPolytope
-from gompst.planner.feasibility import FeasibilityReport, check_feasibility
+from gompst.planner.feasibility import FeasibilityReport
 from gompst.planner.settings import PlannerSettings, UODToppraSettings
 from gompst.planner.trajectory import Trajectory
 from gompst.robot.model import RobotModel
@@ -437,6 +437,8 @@ def retime(
     """Smooth, write at ``dt`` and check (see the module text), slowing by
     ``uod_toppra.slow_down`` per failed check until it passes or the motion exceeds
     ``max_motion_time_s``."""
+    from gompst.planner.session import check_plan
+
     cfg = settings.uod_toppra
     tau, scale = choose_smoothing(path, law, robot, cfg)
     raw = discretise(path, law, 0.0, 1.0, dt, start_q, goal_q)
@@ -445,22 +447,8 @@ def retime(
     while True:
         q, qd, qdd, scale = discretise(path, law, tau, scale, dt, start_q, goal_q)
         checks += 1
-        report = check_feasibility(
-            q,
-            qd,
-            qdd,
-            dt,
-            q_min=robot.q_min,
-            q_max=robot.q_max,
-            qd_max=robot.qd_max,
-            qdd_max=robot.qdd_max,
-            qddd_max=robot.qddd_max,
-            start_q=start_q,
-            goal_q=goal_q,
-            collision=collision,
-            margin_m=settings.collision_margin_m,
-            stream_period_s=settings.collision_check_period_s,
-            suction=suction,
+        report = check_plan(
+            q, qd, qdd, dt, robot, settings, start_q, goal_q, collision=collision, suction=suction
         )
         if report.feasible:
             return RetimedMotion(q, qd, qdd, report, tau, scale, checks, law.duration, raw_jerk)
