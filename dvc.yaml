@@ -60,6 +60,7 @@ stages:
         - src/gompst/io.py
         - src/gompst/learn/mlp.py
         - src/gompst/learn/modelfile.py
+        - src/gompst/learn/warmstart.py
         - src/gompst/experiments/cell_targets.py
         - src/gompst/experiments/batch.py
         - src/gompst/parallel
@@ -703,4 +704,85 @@ stages:
             cache: false
       metrics:
         - results/${item}/media/media.json:
+            cache: false
+  # --- the learned warm start of the planner (issue 21, docs/warm-start.md) --------------------
+  warmstart_data:
+    foreach: ${experiment.regimes}
+    do:
+      cmd: python stages/warmstart.py --regime ${item} data
+      deps:
+        - stages/warmstart.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
+        - src/gompst/problem.py
+        - src/gompst/experiments/warmstart_data.py
+        - src/gompst/experiments/make_problems.py
+        - src/gompst/experiments/cases.py
+        - src/gompst/parallel
+        - src/gompst/planner
+        - src/gompst/constraints
+        - src/gompst/robot
+        - src/gompst/learn
+        - ${paths.problems}
+        - data/${item}/models/h1
+        - data/${item}/models/h6
+      params:
+        - warmstart.data
+        - experiment.workers
+        - experiment.backend
+        - ray
+        - planner
+        - problem
+        - robot
+        - gripper
+        - object
+        - paths.problems
+        - paths.models
+        - paths.warmstart
+        - paths.results
+      outs:
+        - data/${item}/warmstart/plans.npz
+        - results/${item}/warmstart/plans.csv:
+            cache: false
+        - results/${item}/warmstart/data_summary.json:
+            cache: false
+  warmstart:
+    foreach: ${experiment.regimes}
+    do:
+      cmd: python stages/warmstart.py --regime ${item} train
+      deps:
+        - stages/warmstart.py
+        - src/gompst/config.py
+        - src/gompst/inputfiles.py
+        - src/gompst/io.py
+        - src/gompst/problem.py
+        - src/gompst/experiments/warmstart_data.py
+        - src/gompst/experiments/make_problems.py
+        - src/gompst/experiments/cases.py
+        - src/gompst/parallel
+        - src/gompst/planner
+        - src/gompst/constraints
+        - src/gompst/robot
+        - src/gompst/learn
+        - ${paths.problems}
+        - data/${item}/models/h1
+        - data/${item}/models/h6
+        - data/${item}/warmstart/plans.npz
+      params:
+        - warmstart
+        - planner.t_step_s
+        - robot
+        - problem.names
+        - paths.problems
+        - paths.models
+        - paths.warmstart
+        - paths.results
+      outs:
+        - data/${item}/warmstart/model.pt
+        - data/${item}/warmstart/model.json
+        - results/${item}/warmstart/horizon.png:
+            cache: false
+      metrics:
+        - results/${item}/warmstart/metrics.json:
             cache: false

@@ -8,6 +8,7 @@ paths:
   plans: data/{regime}/plans
   evaluation: data/{regime}/evaluation
   media: data/{regime}/media
+  warmstart: data/{regime}/warmstart
   results: results/{regime}
   problems: conf/problem/files
   results_root: results
@@ -393,6 +394,46 @@ planner:
     smoothing_step_s: 0.008
     max_smoothing_s: 0.4
     slow_down: 1.03
+warmstart:
+  data:
+    problems: 400
+    held_back: 40
+    paper_requests: 48
+    seed: 20261224
+    pick_x_m:
+    - 0.35
+    - 0.55
+    pick_y_m:
+    - -0.55
+    - -0.35
+    place_x_m:
+    - 0.35
+    - 0.55
+    place_y_m:
+    - 0.35
+    - 0.55
+    reverse_fraction: 0.5
+    mass_kg:
+    - 1.3
+    - 1.8
+    d_safe:
+    - 0.05
+    - 0.95
+    h_values:
+    - 1
+    - 6
+    max_redraws: 50
+  net:
+    knots: 16
+    hidden_sizes:
+    - 128
+    - 128
+    epochs: 3000
+    learning_rate: 0.003
+    weight_decay: 1.0e-05
+    validation_fraction: 0.15
+    horizon_quantile: 0.75
+    seed: 7
 problem:
   names:
   - transport_0.8m

@@ -13,6 +13,7 @@ defaults:
   - label: default
   - model: mlp
   - planner: default
+  - warmstart: default
   - problem: paper
   - media: default
   - ray: default

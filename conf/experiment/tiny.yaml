@@ -48,6 +48,18 @@ experiment:
 planner:
   max_motion_time_s: 2.5
 
+# The warm start at CI scale: a handful of plans, a short training.
+warmstart:
+  data:
+    problems: 10
+    held_back: 3
+    paper_requests: 2
+    h_values: [6]
+  net:
+    knots: 8
+    hidden_sizes: [32, 32]
+    epochs: 300
+
 # Suction models (engineer D): one architecture per h, a short training, a coarser analytic grid.
 model:
   architectures: ["64x64"]

@@ -11,6 +11,7 @@ analytic: data/{regime}/models/analytic
 plans: data/{regime}/plans
 evaluation: data/{regime}/evaluation
 media: data/{regime}/media
+warmstart: data/{regime}/warmstart
 results: results/{regime}
 # shared by every regime
 problems: conf/problem/files

@@ -97,6 +97,41 @@ def _min_clearance(models: dict[float, CollisionModel], q: np.ndarray) -> tuple[
 
 def generate_problem(robot: RobotModel, gen: Any, object_cfg: Any, separation_m: float) -> Problem:
     """One transport problem of horizontal pick–place separation ``separation_m`` (m)."""
+    x = float(gen.pick_x_m)
+    notes = (
+        f"Paper Sec. 5 transport, {separation_m:.1f} m horizontal separation between pick and "
+        "place, "
+        f"lifting over a {float(gen.obstacle.size[2]):.2f} m high wall; top-down suction grasp, "
+        f"block bottom {gen.lift_clearance_m} m above the table at start and goal (tallest block)."
+    )
+    return transport_problem(
+        robot,
+        gen,
+        object_cfg,
+        (x, -separation_m / 2.0),
+        (x, separation_m / 2.0),
+        problem_name(separation_m),
+        notes,
+        {"separation_m": float(separation_m)},
+    )
+
+
+def transport_problem(
+    robot: RobotModel,
+    gen: Any,
+    object_cfg: Any,
+    pick_xy: Sequence[float],
+    place_xy: Sequence[float],
+    name: str,
+    notes: str,
+    extra_metadata: dict[str, Any] | None = None,
+) -> Problem:
+    """A transport problem of the paper's cell (``gen``: the ``problem.generate`` group — table,
+    wall, clearances) from the tool position ``pick_xy`` to ``place_xy`` (world x, y in m, top-down
+    grasp at the lift height). Raises :class:`InfeasibleProblem` when a configuration is outside
+    the joint limits, the two IK solutions lie on different branches, or the arm, gripper or a
+    block of ``object.all_masses_kg`` comes closer than ``gen.clearance_margin_m`` to an obstacle
+    at the start or the goal."""
     table = Box("table", list(gen.table.center), list(gen.table.size))
     ocx, ocy = (float(v) for v in gen.obstacle.center_xy)
     osx, osy, osz = (float(v) for v in gen.obstacle.size)
@@ -108,13 +143,11 @@ def generate_problem(robot: RobotModel, gen: Any, object_cfg: Any, separation_m:
     blocks = {m: BlockSpec.steel(m, footprint, density) for m in masses}
     h_max = max(b.size_m[2] for b in blocks.values())
     z_tool = table.top_z + h_max + float(gen.lift_clearance_m)
-    x = float(gen.pick_x_m)
-    pick = np.array([x, -separation_m / 2.0, z_tool])
-    place = np.array([x, separation_m / 2.0, z_tool])
+    pick = np.array([float(pick_xy[0]), float(pick_xy[1]), z_tool])
+    place = np.array([float(place_xy[0]), float(place_xy[1]), z_tool])
 
     start_q = _ik_top_down(robot, pick, _seed_towards(robot, pick[:2]))
     goal_q = _ik_top_down(robot, place, _seed_towards(robot, place[:2]))
-    name = problem_name(separation_m)
     for label, q in (("start", start_q), ("goal", goal_q)):
         if not robot.within_position_limits(q):
             raise InfeasibleProblem(f"{name}: {label} configuration {q} outside the joint limits")
@@ -148,7 +181,7 @@ def generate_problem(robot: RobotModel, gen: Any, object_cfg: Any, separation_m:
 
     metadata = {
         "generated_by": "python -m gompst.experiments.make_problems",
-        "separation_m": float(separation_m),
+        **(extra_metadata or {}),
         "start_tool_position_m": pick.tolist(),
         "goal_tool_position_m": place.tolist(),
         "tool_orientation": "top-down (tool z = world -z), free yaw from IK",
@@ -163,12 +196,6 @@ def generate_problem(robot: RobotModel, gen: Any, object_cfg: Any, separation_m:
         "ruckig_direct_duration_s": round(ruckig_duration(robot, [start_q, goal_q]), 4),
         "ruckig_via_stop_duration_s": round(ruckig_duration(robot, [start_q, via_q, goal_q]), 4),
     }
-    notes = (
-        f"Paper Sec. 5 transport, {separation_m:.1f} m horizontal separation between pick and "
-        "place, "
-        f"lifting over a {osz:.2f} m high wall; top-down suction grasp, block bottom "
-        f"{gen.lift_clearance_m} m above the table at start and goal (tallest block)."
-    )
     LOG.info("%s: clearances %s, line min %.3f m", name, clearances, line_min)
     return Problem(
         name=name,

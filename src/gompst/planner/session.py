@@ -50,6 +50,7 @@ from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure
 from gompst.planner.settings import PlannerSettings
 from gompst.planner.sqp import SQPResult, constraint_columns, default_trust_scale, run_sqp
 from gompst.planner.trajectory import Trajectory
+from gompst.planner.warmstart import LearnedWarmStart, WarmStartUse
 from gompst.problem import JointGoal, Problem
 from gompst.robot.model import RobotModel
 
@@ -177,7 +178,8 @@ class PlanResult:
     """Typed outcome. ``trajectory`` is None when infeasible; times in s; ``worst_violation`` in
     the units of the worst check (see ``report``); ``tried_horizons`` maps each horizon tried to
     its SQP status; ``timings`` holds ``compile_s``, ``linearise_s``, ``qp_s`` and
-    ``ruckig_time_s`` (s)."""
+    ``ruckig_time_s`` (s); ``warm_start``: whether a learned warm start was used (None: none
+    given)."""
 
     status: PlanStatus
     trajectory: Trajectory | None
@@ -191,6 +193,7 @@ class PlanResult:
     report: FeasibilityReport | None = None
     tried_horizons: dict[int, str] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
+    warm_start: WarmStartUse | None = None
 
     @property
     def feasible(self) -> bool:
@@ -225,13 +228,15 @@ def plan(
     *,
     cache: QPCache | None = None,
     extra_constraints: Sequence[TrajectoryConstraint] = (),
+    warm_start: LearnedWarmStart | None = None,
 ) -> PlanResult:
     """Time-optimal plan for ``request`` (see the module docstring).
 
     ``settings``: the ``planner`` config group (``gompst.config.settings(params, "planner",
     PlannerSettings)``); ``cache``: compiled QPs to reuse across plans (a fresh one if None);
     ``extra_constraints``: additional :class:`TrajectoryConstraint` rows (e.g. user constraints;
-    not used by the ``uod-toppra*`` presets, which plan by :mod:`gompst.planner.uod_toppra`).
+    not used by the ``uod-toppra*`` presets, which plan by :mod:`gompst.planner.uod_toppra`);
+    ``warm_start``: a learned warm start (:mod:`gompst.planner.warmstart`), used where it applies.
     Raises :class:`PlanInputError` for bad input; an infeasible problem is a result, not an
     error.
     """
@@ -243,7 +248,9 @@ def plan(
         return plan_uod(request.resolve(robot, settings), robot, settings, t0)
     t0 = time.perf_counter()
     resolved = request.resolve(robot, settings)
-    session = PlanSession(resolved, robot, settings, cache or QPCache(), extra_constraints)
+    session = PlanSession(
+        resolved, robot, settings, cache or QPCache(), extra_constraints, warm_start
+    )
     return session.run(t0)
 
 
@@ -392,7 +399,8 @@ class PlanSession:
 
     Built from a :class:`ResolvedRequest`; :meth:`run` plans once (a session is not reused). The
     QP ``cache`` is shared across sessions; every QP a session takes from it starts its first
-    solve with a fresh solver, so the answer depends on the request alone.
+    solve with a fresh solver, so the answer depends on the request alone (and on the
+    ``warm_start`` network, when one is given and applies).
     """
 
     def __init__(
@@ -402,6 +410,7 @@ class PlanSession:
         settings: PlannerSettings,
         cache: QPCache,
         extra_constraints: Sequence[TrajectoryConstraint] = (),
+        warm_start: LearnedWarmStart | None = None,
     ) -> None:
         self.resolved = resolved
         self.request = resolved.request
@@ -437,6 +446,8 @@ class PlanSession:
         self._used_qps: dict[int, TransportQP] = {}  # taken from the cache, by id (kept alive)
         self._linear_ok = self.h_max + 1  # smallest horizon proven feasible for the linear part
         self._seed: tuple[np.ndarray, int, int] | None = None  # StartChoice.seed, until a success
+        self.warm_start = warm_start
+        self.warm_use: WarmStartUse | None = None  # set by start() when a warm start is given
 
     # ------------------------------------------------------------------ constraints
     def _suction_constraint(self) -> TrajectoryConstraint | None:
@@ -553,13 +564,44 @@ class PlanSession:
                 lo = mid
         return hi
 
+    def learned_start(self) -> StartChoice | None:
+        """The learned warm start's guess as the search's start (its horizon, seeded with its
+        trajectory), or None when no warm start is given or it does not apply (``warm_use``
+        says why)."""
+        if self.warm_start is None:
+            return None
+        req = self.request
+        reason, index = self.warm_start.not_applicable(
+            req.planner, req.model_path, req.problem.obstacles, self.dt
+        )
+        if reason:
+            self.warm_use = WarmStartUse(False, reason)
+            log.info("warm start not used: %s", reason)
+            return None
+        guess = self.warm_start.guess(
+            self.start_q,
+            self.goal_q,
+            float(req.mass_kg),  # type: ignore[arg-type]
+            float(req.d_safe),  # type: ignore[arg-type]
+            int(index),  # type: ignore[arg-type]
+            self.h0,
+            self.dt,
+            self.h_max,
+        )
+        self.warm_use = WarmStartUse(True, predicted_horizon=guess.horizon)
+        return StartChoice(guess.horizon, (guess.x, guess.horizon, guess.horizon))
+
     def start(self) -> StartChoice:
         """Where the horizon search starts (:mod:`gompst.planner.horizon`): Ruckig's ``H_0``
-        for J-GOMP; for the suction presets the J-GOMP reference start, or the opt-in scaled
-        estimate (``planner.scaled_estimate``)."""
+        for J-GOMP; for the suction presets the learned warm start's guess where one applies,
+        else the J-GOMP reference start, or the opt-in scaled estimate
+        (``planner.scaled_estimate``)."""
         s = self.settings
         if not self.suction_checks:
             return StartChoice(self.h0)
+        learned = self.learned_start()
+        if learned is not None:
+            return learned
         if s.scaled_estimate:
             refine = self.min_acceleration_estimate if s.min_acceleration_estimate else None
             return scaled_estimate_start(
@@ -644,13 +686,15 @@ class PlanSession:
         self._seed = choice.seed
         log.info("horizon search from H=%d (Ruckig estimate %d)", choice.horizon, self.h0)
         s = self.settings
+        warm = self.warm_use is not None and self.warm_use.used
         search = search_horizon(
             self.solve_at,
             choice.horizon,
             self.h_max,
             s.horizon_growth,
             h_floor=h_floor,
-            gallop=s.horizon_gallop,
+            # a learned guess lands within a step or two of the answer: descend one at a time
+            gallop=s.horizon_gallop and not warm,
             cold_retries=s.cold_retries if self.suction_checks else 0,
             warm_from_failures=s.warm_from_failures,
         )
@@ -717,6 +761,7 @@ class PlanSession:
             "qp_solves": stats.qp_solves,
             "tried_horizons": tried,
             "timings": timings,
+            "warm_start": self.warm_use,
         }
 
     def _metadata(self, horizon: int, compute_time_s: float) -> dict[str, Any]:
@@ -736,6 +781,7 @@ class PlanSession:
             "collision_check_period_s": self.settings.collision_check_period_s,
             "start_q": self.start_q.tolist(),
             "goal_q": self.goal_q.tolist(),
+            **({} if self.warm_use is None else {"warm_start": self.warm_use.to_json()}),
         }
 
     @staticmethod
