@@ -22,8 +22,15 @@ method the compute time, the motion time and the smallest clearance on the 1 ms 
 side (the summary's ``presets`` are those of the configured run; ``waypoint_collision`` holds the
 comparison).
 
+``--warm-start [FILE]`` (default ``data/<regime>/warmstart/model.pt``, the ``warmstart`` stage's
+network) runs the workload twice in the same process, cold-started as configured and then with
+the learned warm start, and prints per method and GOMP-ST column both runs side by side: compute
+time per plan (median, p90, max), QP solves per plan, plans over the goal, and the motion times
+(the warm start may not lengthen any plan: the cases where it did are listed). The summary gains
+``warm_start`` with both columns.
+
     .venv/bin/python benchmarks/planner_table.py [--repeats 2] [--goal 1.0] [--regime paper]
-        [--compare-waypoint-collision]
+        [--compare-waypoint-collision] [--warm-start [FILE]]
 """
 
 from __future__ import annotations
@@ -68,9 +75,10 @@ def _stats(rows: list[dict], goal_s: float) -> dict:
     }
 
 
-def _workload(cases, masses, problems, robot, planner, params, args) -> list[dict]:
-    """One cold and ``args.repeats`` warm passes of every case with ``planner``; a row per warm
-    plan (compute time, QPs, motion time, peak jerk / limit, clearance on the 1 ms stream)."""
+def _workload(cases, masses, problems, robot, planner, params, args, warm_start=None) -> list[dict]:
+    """One cold and ``args.repeats`` warm passes of every case with ``planner`` (and the learned
+    ``warm_start``, if given); a row per warm plan (compute time, QPs, motion time, peak jerk /
+    limit, clearance on the 1 ms stream)."""
     cache = QPCache(max_entries=64)
     models = {}
     rows: list[dict] = []
@@ -78,7 +86,7 @@ def _workload(cases, masses, problems, robot, planner, params, args) -> list[dic
         "waypoints only"
         if planner.collision_check_period_s is None
         else f"stream every {planner.collision_check_period_s * 1e3:g} ms"
-    )
+    ) + (", learned warm start" if warm_start is not None else "")
     for rep in range(args.repeats + 1):
         t_pass = time.perf_counter()
         for case in cases:
@@ -92,7 +100,7 @@ def _workload(cases, masses, problems, robot, planner, params, args) -> list[dic
                 d_safe=case.variant.d_safe,
             )
             t0 = time.perf_counter()
-            res = plan(req, robot, planner, cache=cache)
+            res = plan(req, robot, planner, cache=cache, warm_start=warm_start)
             wall = time.perf_counter() - t0
             if rep > 0:
                 row = {
@@ -103,6 +111,7 @@ def _workload(cases, masses, problems, robot, planner, params, args) -> list[dic
                     "compute_s": wall,
                     "qp_solves": res.qp_solves,
                     "motion_s": res.motion_time_s,
+                    "warm_used": bool(res.warm_start is not None and res.warm_start.used),
                     "clearance_1ms_m": None,
                     "peak_jerk": float("nan")
                     if res.trajectory is None
@@ -186,6 +195,52 @@ def _compare(runs: dict[str, list[dict]]) -> dict:
     return out
 
 
+def _compare_warm(runs: dict[str, list[dict]], goal_s: float) -> dict:
+    """Cold vs learned warm start per method and GOMP-ST column (printed and returned)."""
+    out: dict = {}
+    names = list(dict.fromkeys(r["method"] for r in runs["configured"]))
+    names += list(dict.fromkeys(r["column"] for r in runs["configured"] if r["method"] == "gompst"))
+    print("\nCold start -> learned warm start (warm passes; per plan)")
+    print(
+        f"{'method / column':24s} {'median s':>16s} {'p90 s':>16s} {'max s':>16s} "
+        f"{'QPs/plan':>12s} {'over goal':>10s} {'motion sum s':>16s} {'warm used':>9s}"
+    )
+    longer: list[str] = []
+    for name in names:
+        cols = {}
+        for key in ("configured", "warm"):
+            mine = [r for r in runs[key] if name in (r["method"], r["column"])]
+            cols[key] = {
+                **_stats(mine, goal_s),
+                "total_motion_s": float(
+                    sum({r["case"]: r["motion_s"] or 0.0 for r in mine}.values())
+                ),
+                "warm_used": sum(r["warm_used"] for r in mine),
+            }
+        a, b = cols["configured"], cols["warm"]
+        print(
+            f"{name:24s} {a['median_plan_s']:6.3f} -> {b['median_plan_s']:6.3f} "
+            f"{a['p90_plan_s']:6.3f} -> {b['p90_plan_s']:6.3f} "
+            f"{a['max_plan_s']:6.3f} -> {b['max_plan_s']:6.3f} "
+            f"{a['qp_solves_per_plan_median']:4.0f} -> {b['qp_solves_per_plan_median']:4.0f} "
+            f"{a['over_goal']:4d} -> {b['over_goal']:<3d} "
+            f"{a['total_motion_s']:6.2f} -> {b['total_motion_s']:6.2f} "
+            f"{b['warm_used']:4d}/{b['plans']}"
+        )
+        out[name] = cols
+    cold = {r["case"]: r for r in runs["configured"]}
+    for r in runs["warm"]:
+        c = cold[r["case"]]
+        if r["feasible"] != c["feasible"] or (
+            r["feasible"] and r["motion_s"] > c["motion_s"] + 1e-9
+        ):
+            longer.append(r["case"])
+    for case in sorted(set(longer)):
+        print(f"warm start lengthened or lost the plan: {case}")
+    out["lengthened_or_lost"] = sorted(set(longer))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2, help="warm passes after the cold one")
@@ -195,6 +250,14 @@ def main() -> None:
         "--compare-waypoint-collision",
         action="store_true",
         help="also run the workload with the collision margin at the waypoints only, first",
+    )
+    ap.add_argument(
+        "--warm-start",
+        nargs="?",
+        const="default",
+        default=None,
+        help="also run it with the learned warm start (FILE; default data/<regime>/warmstart/"
+        "model.pt)",
     )
     args = ap.parse_args()
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
@@ -213,6 +276,15 @@ def main() -> None:
         waypoints_only = dataclasses.replace(configured, collision_check_period_s=None)
         runs["waypoints"] = _workload(cases, masses, problems, robot, waypoints_only, params, args)
     runs["configured"] = _workload(cases, masses, problems, robot, configured, params, args)
+    if args.warm_start is not None:
+        from gompst.config import get
+        from gompst.planner.warmstart import LearnedWarmStart
+
+        path = args.warm_start
+        if path == "default":
+            path = REPO_ROOT / get(params, "paths.warmstart", str) / "model.pt"
+        warm = LearnedWarmStart.load(path)
+        runs["warm"] = _workload(cases, masses, problems, robot, configured, params, args, warm)
     rows = runs["configured"]
     summary: dict = {
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
@@ -255,6 +327,8 @@ def main() -> None:
         print(f"over {args.goal:g} s in some pass: {case}  ({times} s)")
     if args.compare_waypoint_collision:
         summary["waypoint_collision"] = _compare(runs)
+    if args.warm_start is not None:
+        summary["warm_start"] = _compare_warm(runs, args.goal)
     print(json.dumps(summary, sort_keys=True))
 
 
