@@ -49,6 +49,8 @@ OPTION_RANGES: dict[str, tuple[float, float, bool, bool, str]] = {
     "exaggeration": (1.0, 100.0, False, False, ""),
     "frame_px": (64, 4096, False, False, " px"),
     "video_trial": (0, 99, False, False, ""),
+    # gompst serve
+    "port": (0, 65535, False, False, ""),
 }
 _INTEGER = re.compile(r"[+-]?[0-9]+")
 
@@ -78,6 +80,16 @@ def _in_range(name: str, value: float) -> bool:
     above = value > lo if lo_open else value >= lo
     below = value < hi if hi_open else value <= hi
     return above and below
+
+
+def option_range_error(name: str, value: float) -> str | None:
+    """Why ``value`` is not a valid ``name`` of :data:`OPTION_RANGES` (not finite, or outside
+    the range: ``"must be in [0.05, 5] kg, got 7"``), or None if it is."""
+    if not math.isfinite(value):
+        return f"must be a finite number, got {value}"
+    if not _in_range(name, value):
+        return f"must be in {_interval(name)}, got {value:g}"
+    return None
 
 
 def number_option(name: str) -> Callable[[str], float]:
@@ -203,7 +215,11 @@ def load_params_or_bad_input(
     regime = HEADLINE if regime is None else regime
     try:
         params = load_params(file, regime=regime)
-        check_params(params, groups, file, regime=regime)
+        # the repository's own params.yaml is its own reference: check it against the copy
+        # just loaded instead of reading and composing the same file twice (~0.1 s per command)
+        default = params_path(None)
+        own = file.resolve() == default.resolve() if default.is_file() else False
+        check_params(params, groups, file, reference=params if own else None, regime=regime)
     except ConfigError as exc:
         message = str(exc)
         raise BadInput(message if str(file) in message else f"--params {file}: {message}") from None

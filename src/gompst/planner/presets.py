@@ -17,11 +17,22 @@ model.pt`` with its JSON card; each preset's constraint class lives in ``gompst.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
-from gompst.constraints.base import TrajectoryConstraint
-from gompst.robot.model import RobotModel
+if TYPE_CHECKING:  # annotations only: `gompst --help` and the --server client import PRESETS
+    from gompst.constraints.analytic import AnalyticModels
+    from gompst.constraints.base import TrajectoryConstraint
+    from gompst.learn.modelfile import LoadedModel
+    from gompst.robot.model import RobotModel
 
-__all__ = ["ANALYTIC_PRESETS", "PRESETS", "UOD_PRESETS", "PresetError", "suction_constraint"]
+__all__ = [
+    "ANALYTIC_PRESETS",
+    "PRESETS",
+    "UOD_PRESETS",
+    "ModelSource",
+    "PresetError",
+    "suction_constraint",
+]
 
 PRESETS = (
     "jgomp",
@@ -45,6 +56,21 @@ class PresetError(ValueError):
     """Bad preset name or preset inputs (missing model file, wrong t_step, bad d_safe …)."""
 
 
+class ModelSource(Protocol):
+    """Where :func:`suction_constraint` gets a model file's contents (e.g. the planning service's
+    :class:`gompst.planner.models.ModelCache`, which keeps them loaded). Both methods take an
+    existing file and raise what the loaders raise: ``ModelFileError`` (learned) or
+    ``ValueError`` / ``KeyError`` naming the file (analytic). The returned objects are only read."""
+
+    def learned(self, path: Path) -> LoadedModel:
+        """The learned model of ``path`` (.pt and its JSON card), ``t_step`` not checked."""
+        ...
+
+    def analytic(self, path: Path) -> AnalyticModels:
+        """The analytic models of ``path`` (.json)."""
+        ...
+
+
 def suction_constraint(
     preset: str,
     robot: RobotModel,
@@ -54,12 +80,13 @@ def suction_constraint(
     d_safe: float | None,
     t_step_s: float,
     datasheet=None,
+    models: ModelSource | None = None,
 ) -> TrajectoryConstraint | None:
     """The preset's suction constraint, or None for ``jgomp`` and ``uod-toppra``.
 
     GOMP-FIT (and ``uod-toppra-multimodal``) without a model file: the analytic model is computed
     from ``datasheet`` (a :class:`gompst.constraints.multimodal_model.SuctionDatasheet`) when one
-    is given.
+    is given. ``models``: where model files are read (None: loaded from disk on every call).
     Raises :class:`PresetError` naming the field for a bad preset, a missing / unreadable model
     file, a model trained for another ``t_step_s``, a missing mass, or ``d_safe`` outside [0, 1).
     """
@@ -84,8 +111,10 @@ def suction_constraint(
             # Linearised in logit space (same feasible set; no vanishing gradient where the
             # sigmoid saturates). d_safe = 0 has no finite logit and stays a probability bound.
             scale = "logit" if d_safe > 0.0 else "probability"
+            # a loaded model: the constraint checks its t_step and works on its own copy
+            model = path if models is None else models.learned(path)
             return LearnedSuctionConstraint(
-                robot, path, mass_kg, d_safe, t_step_s=t_step_s, scale=scale
+                robot, model, mass_kg, d_safe, t_step_s=t_step_s, scale=scale
             )
         except ModelFileError as exc:
             raise PresetError(str(exc)) from exc
@@ -100,8 +129,8 @@ def suction_constraint(
     if not path.is_file():
         raise PresetError(f"model file {path}: not found")
     try:
-        models = analytic.load_analytic_models(path)
-        return getattr(models, kind)(robot, float(mass_kg))
+        fits = analytic.load_analytic_models(path) if models is None else models.analytic(path)
+        return getattr(fits, kind)(robot, float(mass_kg))
     except (ValueError, KeyError) as exc:
         raise PresetError(f"model file {path}: {exc}") from exc
 

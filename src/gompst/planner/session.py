@@ -43,6 +43,7 @@ from gompst.planner.presets import (
     ANALYTIC_PRESETS,
     PRESETS,
     UOD_PRESETS,
+    ModelSource,
     PresetError,
     suction_constraint,
 )
@@ -225,11 +226,14 @@ def plan(
     *,
     cache: QPCache | None = None,
     extra_constraints: Sequence[TrajectoryConstraint] = (),
+    models: ModelSource | None = None,
 ) -> PlanResult:
     """Time-optimal plan for ``request`` (see the module docstring).
 
     ``settings``: the ``planner`` config group (``gompst.config.settings(params, "planner",
     PlannerSettings)``); ``cache``: compiled QPs to reuse across plans (a fresh one if None);
+    ``models``: where the suction model files are read (e.g. a
+    :class:`gompst.planner.models.ModelCache`; None: from disk);
     ``extra_constraints``: additional :class:`TrajectoryConstraint` rows (e.g. user constraints;
     not used by the ``uod-toppra*`` presets, which plan by :mod:`gompst.planner.uod_toppra`).
     Raises :class:`PlanInputError` for bad input; an infeasible problem is a result, not an
@@ -240,19 +244,26 @@ def plan(
         from gompst.planner.uod_toppra import plan_uod
 
         t0 = time.perf_counter()
-        return plan_uod(request.resolve(robot, settings), robot, settings, t0)
+        return plan_uod(request.resolve(robot, settings), robot, settings, t0, models)
     t0 = time.perf_counter()
     resolved = request.resolve(robot, settings)
-    session = PlanSession(resolved, robot, settings, cache or QPCache(), extra_constraints)
+    # `is None`, not `or`: an empty QPCache is falsy (it has __len__) and must be used, not
+    # silently replaced by a fresh one that the caller never sees fill up
+    cache = QPCache() if cache is None else cache
+    session = PlanSession(resolved, robot, settings, cache, extra_constraints, models=models)
     return session.run(t0)
 
 
 def preset_suction_constraint(
-    request: PlanRequest, robot: RobotModel, t_step_s: float
+    request: PlanRequest,
+    robot: RobotModel,
+    t_step_s: float,
+    models: ModelSource | None = None,
 ) -> TrajectoryConstraint | None:
     """The request's suction constraint (:func:`gompst.planner.presets.suction_constraint`;
     an analytic preset without a model file uses the datasheet of ``robot.gripper`` and the
-    problem's block). Raises :class:`PlanInputError` for bad preset inputs."""
+    problem's block; model files read through ``models`` if given). Raises
+    :class:`PlanInputError` for bad preset inputs."""
     datasheet = None
     if request.planner in ANALYTIC_PRESETS and request.model_path is None:
         from gompst.constraints.multimodal_model import SuctionDatasheet
@@ -269,6 +280,7 @@ def preset_suction_constraint(
             d_safe=request.d_safe,
             t_step_s=t_step_s,
             datasheet=datasheet,
+            models=models,
         )
     except PresetError as exc:
         raise PlanInputError(str(exc)) from exc
@@ -392,7 +404,8 @@ class PlanSession:
 
     Built from a :class:`ResolvedRequest`; :meth:`run` plans once (a session is not reused). The
     QP ``cache`` is shared across sessions; every QP a session takes from it starts its first
-    solve with a fresh solver, so the answer depends on the request alone.
+    solve with a fresh solver, so the answer depends on the request alone. ``models``: where
+    the suction model file is read (:func:`preset_suction_constraint`).
     """
 
     def __init__(
@@ -402,8 +415,11 @@ class PlanSession:
         settings: PlannerSettings,
         cache: QPCache,
         extra_constraints: Sequence[TrajectoryConstraint] = (),
+        *,
+        models: ModelSource | None = None,
     ) -> None:
         self.resolved = resolved
+        self.models = models
         self.request = resolved.request
         self.robot = robot
         self.settings = settings
@@ -440,7 +456,7 @@ class PlanSession:
 
     # ------------------------------------------------------------------ constraints
     def _suction_constraint(self) -> TrajectoryConstraint | None:
-        return preset_suction_constraint(self.request, self.robot, self.dt)
+        return preset_suction_constraint(self.request, self.robot, self.dt, self.models)
 
     def _collision_constraint(self):
         return collision_constraint(

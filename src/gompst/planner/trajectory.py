@@ -71,19 +71,28 @@ class Trajectory:
         )
 
     def save(self, path: Path | str) -> None:
-        path = Path(path)
+        """Write the ``.npz`` file atomically (:func:`gompst.io.atomic_path`)."""
+        with atomic_path(Path(path)) as tmp, tmp.open("wb") as fh:
+            self._write(fh)
+
+    def to_bytes(self) -> bytes:
+        """The contents of the ``.npz`` file :meth:`save` writes (e.g. to send it elsewhere)."""
+        buffer = io.BytesIO()
+        self._write(buffer)
+        return buffer.getvalue()
+
+    def _write(self, fh) -> None:
         meta = json.dumps(
             {"schema_version": TRAJECTORY_SCHEMA_VERSION, **self.metadata}, sort_keys=True
         )
-        with atomic_path(path) as tmp, tmp.open("wb") as fh:
-            np.savez(
-                fh,
-                t_step=np.float64(self.t_step_s),
-                q=self.q,
-                qd=self.qd,
-                qdd=self.qdd,
-                metadata=np.array(meta),
-            )
+        np.savez(
+            fh,
+            t_step=np.float64(self.t_step_s),
+            q=self.q,
+            qd=self.qd,
+            qdd=self.qdd,
+            metadata=np.array(meta),
+        )
 
     @classmethod
     def load(cls, path: Path | str) -> Trajectory:

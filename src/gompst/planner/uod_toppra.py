@@ -459,10 +459,13 @@ def retime(
         scale *= cfg.slow_down
 
 
-def plan_uod(resolved: Any, robot: RobotModel, settings: PlannerSettings, t0: float):
+def plan_uod(
+    resolved: Any, robot: RobotModel, settings: PlannerSettings, t0: float, models: Any = None
+):
     """Plan a resolved ``uod-toppra*`` request (a :class:`gompst.planner.session.
     ResolvedRequest`); returns a :class:`gompst.planner.session.PlanResult` (infeasible with
-    the reason when the path, TOPP-RA or the independent check fails)."""
+    the reason when the path, TOPP-RA or the independent check fails). ``models``: where the
+    model file is read (a :class:`gompst.planner.presets.ModelSource`; None: from disk)."""
     from gompst.planner.session import (
         PlanResult,
         PlanStatus,
@@ -475,7 +478,7 @@ def plan_uod(resolved: Any, robot: RobotModel, settings: PlannerSettings, t0: fl
     dt = resolved.t_step_s
     cfg = settings.uod_toppra
     start_q, goal_q = resolved.start_q, resolved.goal_q
-    suction = preset_suction_constraint(req, robot, dt)
+    suction = preset_suction_constraint(req, robot, dt, models)
     collision = collision_constraint(req.problem, robot, req.mass_kg, settings, dt)
     checks = tuple(c for c in (suction,) if c is not None)
     timings: dict[str, float] = {}
