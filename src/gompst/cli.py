@@ -277,13 +277,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )
-    from gompst.config import ConfigError
-
     handler: Handler = args.handler
     try:
         try:
             result = handler(args)
-        except ConfigError as exc:  # a value of the params file the command read
+        except Exception as exc:
+            # a value of the params file the command read. Looked up, not imported: a command
+            # that never loaded gompst.config (omegaconf) cannot have raised its ConfigError,
+            # and `gompst plan --server` stays light.
+            config = sys.modules.get("gompst.config")
+            if config is None or not isinstance(exc, config.ConfigError):
+                raise
             file = params_path(getattr(args, "params", None))
             message = str(exc)
             raise BadInput(
