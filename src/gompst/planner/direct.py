@@ -17,15 +17,22 @@ thread-safe (one solver, like the problem's parameters).
 
 from __future__ import annotations
 
+import importlib
 import time
 from dataclasses import dataclass
 
 import clarabel
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
-from cvxpy.cvxcore.python import canonInterface
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
+
+from gompst.planner.cvx import cp
+
+# cvxpy's submodules after gompst.planner.cvx has imported the package (a `from cvxpy.x import`
+# statement would import it first, with scipy.stats: see gompst.planner.cvx)
+canonInterface = importlib.import_module("cvxpy.cvxcore.python.canonInterface")
+_clarabel_conif = importlib.import_module("cvxpy.reductions.solvers.conic_solvers.clarabel_conif")
+CLARABEL = _clarabel_conif.CLARABEL
+dims_to_solver_cones = _clarabel_conif.dims_to_solver_cones
 
 __all__ = ["DirectClarabel", "DirectSolution"]
 

@@ -42,10 +42,10 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 
 from gompst.constraints.base import STATE_DIM
+from gompst.planner.cvx import cp
 from gompst.planner.direct import DirectClarabel
 
 log = logging.getLogger(__name__)

@@ -1,0 +1,252 @@
+"""Benchmark: the wall time of a fresh ``gompst plan`` process and of ``gompst plan --server``.
+
+Prints, for J-GOMP and GOMP-ST on one problem (default the paper's 0.9 m transport):
+
+1. the wall time of a fresh ``python -m gompst plan`` process, median (min–max) over ``--runs``
+   runs, beside a bare interpreter start (``python -c pass``);
+2. the import-time breakdown of one such process (``-X importtime``): the modules with the
+   largest cumulative import time, top level and one level down;
+3. the first-plan breakdown of one fresh process: imports, params and robot, problem, planner
+   stack, torch and the model file (GOMP-ST), the plan itself (QP compilation, linearisation,
+   QP solves, the rest), writing the ``.npz``;
+4. ``gompst plan --server`` against a ``gompst serve`` this script starts: the wall time of the
+   first request per preset and the median over ``--runs`` requests after it (each a fresh
+   client process), and the service's own compute time.
+
+GOMP-ST uses ``--model`` if given, else the trained ``data/paper/models/h6/model.pt`` when it
+exists, else the synthetic shear network of ``benchmarks/planner.py``. The machine's load
+average is printed before and after (a concurrent job inflates every figure). Last stdout line:
+the JSON summary.
+
+    .venv/bin/python benchmarks/cold_start.py [--runs 5] [--problem FILE] [--model FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+from gompst.config import REPO_ROOT
+
+PROBLEM = REPO_ROOT / "conf" / "problem" / "files" / "transport_0.9m.yaml"
+TRAINED = REPO_ROOT / "data" / "paper" / "models" / "h6" / "model.pt"
+MASS_KG = "1.5"
+
+#: One fresh process, timed phase by phase (argv: preset, problem, model or "", out).
+PHASES = r"""
+import time
+t0 = time.perf_counter()
+phases = {}
+def mark(name):
+    global t0
+    now = time.perf_counter()
+    phases[name] = now - t0
+    t0 = now
+import json, sys
+from pathlib import Path
+from gompst.cli import build_parser, load_problem_or_bad_input
+from gompst.planner import commands
+mark("import gompst.cli")
+build_parser()
+mark("build the parser (subcommands)")
+res = commands.PlanResources.load(None)
+mark("params + robot (PlanResources.load)")
+preset, problem_file, model, out = sys.argv[1:5]
+problem = load_problem_or_bad_input(problem_file)
+mark("problem file")
+from gompst.planner import PlanRequest, plan
+import gompst.planner.session
+mark("import the planner (cvxpy, clarabel, coal)")
+if model:
+    import torch
+    mark("import torch")
+    res.models.learned(Path(model))
+    mark("load the model file")
+request = PlanRequest(problem, preset, res.default_mass_kg, model or None, None,
+                      res.settings.t_step_s)
+t_plan = time.perf_counter()
+result = plan(request, res.robot, res.settings, cache=res.qp_cache, models=res.models)
+mark("plan")
+result.trajectory.save(out)
+mark("write the .npz")
+print(json.dumps({"phases": phases, "timings": result.timings,
+                  "compute_time_s": result.compute_time_s, "feasible": result.feasible}))
+"""
+
+
+def _median(values: list[float]) -> float:
+    return float(statistics.median(values))
+
+
+def _timed(cmd: list[str], **kw) -> tuple[float, subprocess.CompletedProcess]:
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=REPO_ROOT, **kw)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr[-2000:]}")
+    return wall, proc
+
+
+def plan_argv(preset: str, problem: Path, model: Path, out: Path) -> list[str]:
+    argv = ["plan", "--problem", str(problem), "--planner", preset, "--out", str(out)]
+    if preset == "gompst":
+        argv += ["--model", str(model), "--mass", MASS_KG]
+    return argv
+
+
+def import_breakdown(stderr: str, top: int = 12) -> list[dict]:
+    """The ``top`` modules of largest cumulative import time, at depth 0 and 1."""
+    rows = []
+    for line in stderr.splitlines():
+        if not line.startswith("import time:") or "self [us]" in line:
+            continue
+        _, cumulative, name = line[len("import time:") :].split("|")
+        depth = (len(name) - len(name.lstrip())) // 2
+        if depth <= 1:
+            rows.append({"module": name.strip(), "depth": depth, "ms": int(cumulative) / 1e3})
+    rows.sort(key=lambda r: -r["ms"])
+    return rows[:top]
+
+
+def synthetic_model(directory: Path) -> Path:
+    spec = importlib.util.spec_from_file_location(
+        "bench_planner", REPO_ROOT / "benchmarks" / "planner.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.synthetic_shear_model(directory / "h6" / "model.pt")
+
+
+class Service:
+    """``gompst serve --port 0`` in a subprocess."""
+
+    def __init__(self) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "gompst", "serve", "--port", "0"],
+            cwd=REPO_ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        line: list[str] = []
+        reader = threading.Thread(target=lambda: line.append(self.proc.stdout.readline()))
+        reader.start()
+        reader.join(300)
+        if not line or not line[0].strip():
+            self.proc.kill()
+            raise RuntimeError("gompst serve did not start")
+        self.url = json.loads(line[0])["url"]
+
+    def stop(self) -> dict:
+        request = urllib.request.Request(self.url + "/health")
+        with urllib.request.urlopen(request, timeout=60) as resp:
+            health = json.loads(resp.read())
+        request = urllib.request.Request(self.url + "/shutdown", data=b"", method="POST")
+        urllib.request.urlopen(request, timeout=60).close()
+        self.proc.communicate(timeout=120)
+        return health
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--problem", type=Path, default=PROBLEM)
+    parser.add_argument("--model", type=Path, default=None)
+    args = parser.parse_args()
+    load_before = os.getloadavg()
+    tmp = Path(tempfile.mkdtemp(prefix="gompst-cold-"))
+    if args.model is not None:
+        model, model_label = args.model.resolve(), str(args.model)
+    elif TRAINED.is_file():
+        model, model_label = TRAINED, str(TRAINED.relative_to(REPO_ROOT))
+    else:
+        model, model_label = synthetic_model(tmp), "synthetic shear network (h=6)"
+    python = [sys.executable]
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
+    )
+    print(f"load average before: {load_before[0]:.2f} (1 min)")
+    print(f"problem: {args.problem.name}; GOMP-ST model: {model_label}; runs: {args.runs}")
+    bare = [_timed([*python, "-c", "pass"])[0] for _ in range(args.runs)]
+    summary: dict = {"python_start_s": _median(bare), "problem": args.problem.name}
+    print(f"\nbare interpreter start (python -c pass): median {_median(bare):.3f} s")
+
+    print("\n1. fresh `python -m gompst plan` process, wall time")
+    for preset in ("jgomp", "gompst"):
+        out = tmp / f"{preset}.npz"
+        walls = [
+            _timed([*python, "-m", "gompst", *plan_argv(preset, args.problem, model, out)])[0]
+            for _ in range(args.runs)
+        ]
+        summary[f"fresh_{preset}_s"] = _median(walls)
+        print(
+            f"  {preset:7s} median {_median(walls):.3f} s "
+            f"(min {min(walls):.3f}, max {max(walls):.3f})"
+        )
+
+    print("\n2. import time of one fresh process (-X importtime, cumulative ms)")
+    for preset in ("jgomp", "gompst"):
+        argv = plan_argv(preset, args.problem, model, tmp / f"{preset}-imp.npz")
+        _, proc = _timed([*python, "-X", "importtime", "-m", "gompst", *argv])
+        rows = import_breakdown(proc.stderr)
+        summary[f"imports_{preset}"] = rows
+        print(f"  {preset}:")
+        for row in rows:
+            print(f"    {row['ms']:8.1f} ms  {'  ' * row['depth']}{row['module']}")
+
+    print("\n3. first plan of one fresh process, phase by phase (s)")
+    for preset in ("jgomp", "gompst"):
+        extra = str(model) if preset == "gompst" else ""
+        out = str(tmp / f"{preset}-phases.npz")
+        _, proc = _timed([*python, "-c", PHASES, preset, str(args.problem), extra, out])
+        report = json.loads(proc.stdout.strip().splitlines()[-1])
+        summary[f"first_plan_{preset}"] = report
+        print(f"  {preset}:")
+        for name, seconds in report["phases"].items():
+            print(f"    {seconds:7.3f}  {name}")
+        t = report["timings"]
+        other = report["compute_time_s"] - t["compile_s"] - t["linearise_s"] - t["qp_s"]
+        print(
+            f"            of the plan: compile {t['compile_s']:.3f}, linearise "
+            f"{t['linearise_s']:.3f}, QP solves {t['qp_s']:.3f}, other {other:.3f}"
+        )
+
+    print("\n4. `gompst plan --server` (a fresh client process per request)")
+    service = Service()
+    for preset in ("jgomp", "gompst"):
+        cmd = [*python, "-m", "gompst", *plan_argv(preset, args.problem, model, tmp / "s.npz")]
+        cmd += ["--server", service.url]
+        first, proc = _timed(cmd)
+        walls, computes = [], []
+        for _ in range(args.runs):
+            wall, proc = _timed(cmd)
+            walls.append(wall)
+            computes.append(json.loads(proc.stdout.strip().splitlines()[-1])["compute_time_s"])
+        summary[f"server_{preset}_first_s"] = first
+        summary[f"server_{preset}_s"] = _median(walls)
+        summary[f"server_{preset}_compute_s"] = _median(computes)
+        print(
+            f"  {preset:7s} first {first:.3f} s; after it median {_median(walls):.3f} s wall "
+            f"(min {min(walls):.3f}), of which the service's plan {_median(computes):.3f} s"
+        )
+    health = service.stop()
+    summary["service"] = {k: health[k] for k in ("served", "errors", "qps_compiled")}
+    load_after = os.getloadavg()
+    summary["load_average_before_after"] = [load_before[0], load_after[0]]
+    print(f"\nload average after: {load_after[0]:.2f} (1 min)")
+    print(json.dumps(summary, sort_keys=True))
+
+
+if __name__ == "__main__":
+    main()
