@@ -60,14 +60,16 @@ from gompst.planner import commands
 mark("import gompst.cli")
 build_parser()
 mark("build the parser (subcommands)")
+from gompst.planner import PlanRequest, plan
+import gompst.planner.session
+mark("import the planner (cvxpy, clarabel, pinocchio, coal)")
+import gompst.config
+mark("import the config (omegaconf)")
 res = commands.PlanResources.load(None)
 mark("params + robot (PlanResources.load)")
 preset, problem_file, model, out = sys.argv[1:5]
 problem = load_problem_or_bad_input(problem_file)
 mark("problem file")
-from gompst.planner import PlanRequest, plan
-import gompst.planner.session
-mark("import the planner (cvxpy, clarabel, coal)")
 if model:
     import torch
     mark("import torch")

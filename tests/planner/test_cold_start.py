@@ -40,6 +40,7 @@ def test_help_and_the_parser_load_no_planner_stack():
     code = (
         "import json, sys; from gompst.cli import build_parser; build_parser(); "
         "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} & "
-        "{'torch', 'pinocchio', 'cvxpy', 'coal', 'mujoco', 'scipy', 'omegaconf', 'toppra'})))"
+        "{'torch', 'pinocchio', 'cvxpy', 'coal', 'mujoco', 'scipy', 'omegaconf', 'toppra', "
+        "'numpy'})))"
     )
     assert _run(code) == []

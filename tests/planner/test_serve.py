@@ -274,7 +274,7 @@ def test_plan_server_client_imports_no_planner_stack(service, tmp_path):
         f"code = main(['plan', '--server', {service.url!r}, '--problem', {str(P10)!r}, "
         f"'--planner', 'jgomp', '--out', {str(tmp_path / 'c.npz')!r}]); "
         "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'torch', 'pinocchio', 'cvxpy', "
-        "'coal', 'mujoco', 'scipy', 'omegaconf'}); print(heavy); sys.exit(code)"
+        "'coal', 'mujoco', 'scipy', 'omegaconf', 'numpy'}); print(heavy); sys.exit(code)"
     )
     proc = subprocess.run(
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False

@@ -23,8 +23,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from gompst.cell.video_commands import (
     add_video_arguments,
     check_video_arguments,
@@ -199,6 +197,8 @@ def check_trajectory_for_problem(traj, problem, robot, path: Path | str) -> None
     :data:`START_TOLERANCE_RAD`), ``t_step`` is a whole multiple of the control period (the cell
     plays setpoints at that period), and no step between waypoints moves a joint further than its
     speed limit allows in one ``t_step`` (the tolerance of the cell's own speed check)."""
+    import numpy as np  # here, not at the top: `gompst --help` and `plan --server` stay light
+
     from gompst.cell.executor import VELOCITY_TOLERANCE
 
     if traj.motion_time_s > MAX_MOTION_TIME_S:
