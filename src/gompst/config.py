@@ -68,14 +68,25 @@ REGIME_TOKEN = "{regime}"
 def regimes(cfg: DictConfig | dict[str, Any]) -> list[str]:
     """The regimes of ``experiment.regimes`` (the first is the headline); each must have a cell
     in ``cells``. Raises :class:`ConfigError` naming the key."""
-    cfg = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
-    names = get(cfg, "experiment.regimes", list)
-    cells = OmegaConf.select(cfg, "cells")
+    if isinstance(cfg, DictConfig):
+        names = get(cfg, "experiment.regimes", list)
+        cells = OmegaConf.select(cfg, "cells")
+    else:  # read the plain dict as it is: wrapping all of it in OmegaConf costs ~0.05 s
+        experiment = cfg.get("experiment")
+        names = experiment.get("regimes") if isinstance(experiment, dict) else None
+        if names is None:
+            raise ConfigError("config key 'experiment.regimes' is missing")
+        if not isinstance(names, list):
+            raise ConfigError(
+                f"config key 'experiment.regimes' must be list, got {type(names).__name__} "
+                f"{names!r}"
+            )
+        cells = cfg.get("cells")
     if not names or not all(isinstance(n, str) and n for n in names):
         raise ConfigError(
             f"config key 'experiment.regimes' must be a non-empty list of names, got {names}"
         )
-    if not isinstance(cells, DictConfig):
+    if not isinstance(cells, DictConfig | dict):
         raise ConfigError("config key 'cells' is missing (one cell per regime, conf/cell/<name>)")
     missing = [n for n in names if n not in cells]
     if missing:
