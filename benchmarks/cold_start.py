@@ -218,10 +218,11 @@ def main() -> None:
         for name, seconds in report["phases"].items():
             print(f"    {seconds:7.3f}  {name}")
         t = report["timings"]
-        other = report["compute_time_s"] - t["compile_s"] - t["linearise_s"] - t["qp_s"]
+        # compile_s overlaps qp_s: the Clarabel set-up of a new QP runs in its first solve
         print(
-            f"            of the plan: compile {t['compile_s']:.3f}, linearise "
-            f"{t['linearise_s']:.3f}, QP solves {t['qp_s']:.3f}, other {other:.3f}"
+            f"            of the plan ({report['compute_time_s']:.3f}): QP compilation "
+            f"{t['compile_s']:.3f}, linearisation {t['linearise_s']:.3f}, QP solves "
+            f"{t['qp_s']:.3f} (incl. Clarabel set-up)"
         )
 
     print("\n4. `gompst plan --server` (a fresh client process per request)")
