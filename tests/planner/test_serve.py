@@ -81,7 +81,9 @@ def service(tmp_path_factory):
     svc = Service(tmp_path_factory.mktemp("serve"))
     yield svc
     if svc.proc.poll() is None:
-        status, answer = svc.post("/shutdown", b"")
+        request = urllib.request.Request(svc.url + "/shutdown", method="POST")  # no body
+        with urllib.request.urlopen(request, timeout=30) as resp:
+            status, answer = resp.status, json.loads(resp.read())
         assert (status, answer) == (200, {"shutting_down": True})
         code, lines = svc.finish()
         assert code == 0

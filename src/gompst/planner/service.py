@@ -375,12 +375,12 @@ class _Handler(BaseHTTPRequestHandler):
         if path not in ("/plan", "/shutdown"):
             self._not_found()
             return
-        body = self._body()
-        if body is None:
-            return
-        if path == "/shutdown":
+        if path == "/shutdown":  # no body needed (`curl -X POST` sends no Content-Length)
             self._send(HTTPStatus.OK, {"shutting_down": True})
             self.server.stop_requested.set()
+            return
+        body = self._body()
+        if body is None:
             return
         status, payload = self.server.service.submit(body)
         self._send(status, payload)
