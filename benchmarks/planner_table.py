@@ -259,6 +259,12 @@ def main() -> None:
         help="also run it with the learned warm start (FILE; default data/<regime>/warmstart/"
         "model.pt)",
     )
+    ap.add_argument(
+        "--record",
+        default=None,
+        help="also write the JSON summary to this file (e.g. results/benchmarks/NAME.json, "
+        "which benchmarks/README.md quotes)",
+    )
     args = ap.parse_args()
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     experiment = build_cases(params)
@@ -329,6 +335,10 @@ def main() -> None:
         summary["waypoint_collision"] = _compare(runs)
     if args.warm_start is not None:
         summary["warm_start"] = _compare_warm(runs, args.goal)
+    if args.record:
+        from gompst.io import atomic_write_json
+
+        atomic_write_json(args.record, {**summary, "command": " ".join(sys.argv)})
     print(json.dumps(summary, sort_keys=True))
 
 

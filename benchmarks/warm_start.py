@@ -63,6 +63,12 @@ def main() -> None:
     ap.add_argument("--model", default=None, help="warm-start file (default: the stage's)")
     ap.add_argument("--train-sample", type=int, default=40, help="training requests also run")
     ap.add_argument("--goal", type=float, default=1.0, help="compute-time goal per plan (s)")
+    ap.add_argument(
+        "--record",
+        default=None,
+        help="also write the JSON summary to this file (e.g. results/benchmarks/NAME.json, "
+        "which benchmarks/README.md quotes)",
+    )
     args = ap.parse_args()
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     path = args.model or REPO_ROOT / get(params, "paths.warmstart", str) / "model.pt"
@@ -150,6 +156,10 @@ def main() -> None:
         )
     for line in changed:
         print(f"warm start lengthened or lost a plan: {line}")
+    if args.record:
+        from gompst.io import atomic_write_json
+
+        atomic_write_json(args.record, {**summary, "command": " ".join(sys.argv)})
     print(json.dumps(summary, sort_keys=True))
 
 
