@@ -3,11 +3,11 @@
 
 Last stdout line (JSON): ``feasible``, ``motion_time_s``, ``compute_time_s``, ``horizon``,
 ``t_step``, ``qp_solves`` (+ ``status``, ``reason``, ``worst_violation``, ``iterations``,
-``planner``, ``warm_start``, ``out``). Exit 0 when feasible, 2 on bad input (malformed problem file, goal out of
-reach, start outside the joint limits, model file missing or for another ``t_step`` …), 3 when
-infeasible (e.g. goal in collision, no feasible horizon). An option that does not apply to the
-preset is an error (``--d-safe`` is GOMP-ST's alone; ``jgomp`` takes no ``--model``), and ``--out``
-is checked before the plan is computed.
+``planner``, ``warm_start``, ``out``). Exit 0 when feasible, 2 on bad input (malformed problem
+file, goal out of reach, start outside the joint limits, model file missing or for another
+``t_step`` …), 3 when infeasible (e.g. goal in collision, no feasible horizon). An option that
+does not apply to the preset is an error (``--d-safe`` is GOMP-ST's alone; ``jgomp`` takes no
+``--model``), and ``--out`` is checked before the plan is computed.
 
 ``--server URL`` sends the plan to a running ``gompst serve`` instead
 (:mod:`gompst.planner.client`: same options, output, ``--out`` and exit codes, plus
