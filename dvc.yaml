@@ -12,6 +12,8 @@ stages:
       deps:
         - stages/cell_calibration.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/cell
@@ -48,6 +50,8 @@ stages:
       deps:
         - stages/cell_targets.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/constraints/analytic.py
         - src/gompst/constraints/base.py
@@ -94,6 +98,8 @@ stages:
       deps:
         - stages/cell_label_check.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/data/augment.py
         - src/gompst/io.py
@@ -125,6 +131,8 @@ stages:
         - src/gompst/hardware
         - stages/collect.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/data/augment.py
         - src/gompst/data/ingest.py
@@ -165,6 +173,8 @@ stages:
       deps:
         - stages/ingest.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/data/ingest.py
@@ -191,6 +201,8 @@ stages:
       deps:
         - stages/label.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/data/rawlog.py
         - src/gompst/io.py
@@ -222,6 +234,8 @@ stages:
     deps:
       - stages/train.py
       - src/gompst/config.py
+      - src/gompst/kernels.py
+      - src/gompst/pinned_kernels.py
       - src/gompst/inputfiles.py
       - src/gompst/io.py
       - src/gompst/learn/mlp.py
@@ -265,6 +279,8 @@ stages:
     deps:
       - stages/train.py
       - src/gompst/config.py
+      - src/gompst/kernels.py
+      - src/gompst/pinned_kernels.py
       - src/gompst/inputfiles.py
       - src/gompst/io.py
       - src/gompst/learn/metrics.py
@@ -290,6 +306,8 @@ stages:
       deps:
         - stages/analytic.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/suction.py
@@ -326,6 +344,8 @@ stages:
       deps:
         - stages/compare_models.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/suction.py
@@ -370,6 +390,8 @@ stages:
     deps:
       - stages/problems.py
       - src/gompst/config.py
+      - src/gompst/kernels.py
+      - src/gompst/pinned_kernels.py
       - src/gompst/inputfiles.py
       - src/gompst/io.py
       - src/gompst/robot/ik.py
@@ -394,6 +416,8 @@ stages:
       deps:
         - stages/plan.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/experiments/cases.py
@@ -432,6 +456,8 @@ stages:
       deps:
         - stages/plan.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/experiments/cases.py
@@ -487,6 +513,8 @@ stages:
         - src/gompst/robot/specific_force.py
         - stages/evaluate.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/data/rawlog.py
         - src/gompst/io.py
@@ -555,6 +583,8 @@ stages:
         - src/gompst/robot/ik.py
         - src/gompst/robot/interpolation.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/constraints/base.py
         - src/gompst/constraints/learned.py
@@ -659,6 +689,8 @@ stages:
       deps:
         - stages/media.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/gl.py
@@ -713,6 +745,8 @@ stages:
       deps:
         - stages/warmstart.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/problem.py
@@ -754,6 +788,8 @@ stages:
       deps:
         - stages/warmstart.py
         - src/gompst/config.py
+        - src/gompst/kernels.py
+        - src/gompst/pinned_kernels.py
         - src/gompst/inputfiles.py
         - src/gompst/io.py
         - src/gompst/problem.py

@@ -9,6 +9,9 @@ figures ``results/cell/{lifts,boundary,pressure_lead,history,seeds}.png``. Reads
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import hashlib
 import itertools

@@ -11,6 +11,9 @@ is met, plus every run) and ``targets.md``.
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import logging
 import sys

@@ -12,6 +12,9 @@ atomically), the lift table ``<paths.collect_table>``, and
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import dataclasses
 import logging

@@ -14,6 +14,9 @@ Reads ``params.yaml``: ``paths``, ``label.h_values``, ``label.t_step_s``, ``grip
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import logging
 import sys

@@ -10,6 +10,9 @@ Reads params.yaml (experiment, cell, robot, gripper, object, paths) and the plan
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import logging
 import time

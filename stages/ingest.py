@@ -7,6 +7,9 @@ Reads ``params.yaml`` (``paths``, ``robot``, ``gripper``, ``ingest``); writes
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import json
 import logging

@@ -8,6 +8,9 @@ counts per label, mass and split; detection accuracy against the cell's truth wh
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import logging
 import sys

@@ -12,6 +12,9 @@ model. Writes ``{paths.media}/example.mp4`` (DVC-cached, not in git),
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 from gompst.gl import prefer_headless_gl
 
 prefer_headless_gl()  # before mujoco is imported (offscreen rendering)

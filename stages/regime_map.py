@@ -11,6 +11,9 @@ level's scale), analytic, plan (Table 1), evaluate — then summarises the level
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import logging
 import os

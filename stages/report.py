@@ -14,6 +14,9 @@ g_θ's peak along J-GOMP's plans).
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import json
 import logging

@@ -13,6 +13,9 @@ Reads ``params.yaml``: ``paths``, ``label.t_step_s``, ``model.*``, ``seed``.
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import csv
 import io

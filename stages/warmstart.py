@@ -14,6 +14,9 @@ horizon, training and held-back requests).
 
 from __future__ import annotations
 
+import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU kernels)
+
+# isort: split
 import argparse
 import logging
 import math

@@ -18,7 +18,7 @@ data:                          # gompst.experiments.warmstart_data.WarmStartData
 net:                           # gompst.learn.warmstart.WarmStartTrainConfig
   knots: 16                    # path samples at tau = k / 17 (the plans have 40-80 waypoints)
   hidden_sizes: [128, 128]
-  epochs: 3000                 # full batch (a few hundred plans): ~20 s on one core
+  epochs: 1000                 # full batch (a few hundred plans); the best epoch was ~300 of 3000
   learning_rate: 0.003
   weight_decay: 1.0e-5
   validation_fraction: 0.15    # of the training plans: picks the epoch, calibrates the offset

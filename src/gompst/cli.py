@@ -14,6 +14,7 @@ register themselves here.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
@@ -265,8 +266,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from gompst.gl import prefer_headless_gl
+    from gompst.kernels import KernelPinError, pin_cpu_kernels
 
     prefer_headless_gl()  # before anything imports mujoco: `--video` renders offscreen
+    # the pipeline's bytes on any x86-64 machine (gompst.kernels); a caller that loaded numpy
+    # already (tests, notebooks) keeps its kernels
+    with contextlib.suppress(KernelPinError):
+        pin_cpu_kernels()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

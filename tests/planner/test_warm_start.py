@@ -340,3 +340,38 @@ def test_warm_start_never_lengthens_a_plan_nor_reports_an_infeasible_one(
         )
         assert report.feasible, report.reason
         assert traj.metadata["warm_start"]["used"] is True
+
+
+def test_gompst_plan_warm_start_option(trained, tmp_path, capsys):
+    """``gompst plan --warm-start``: the payload says the warm start was used and its guess; a
+    corrupt file is exit 2 naming it; with ``--server`` the option is refused."""
+    from gompst.cli import EXIT_BAD_INPUT, EXIT_OK, main
+    from gompst.config import REPO_ROOT
+
+    cfg, warm_start, _ = trained
+    problem = REPO_ROOT / "conf" / "problem" / "files" / "transport_0.9m.yaml"
+    common = [
+        "plan", "--problem", str(problem), "--planner", "gompst",
+        "--model", f"{cfg.paths.models}/h6/model.pt", "--mass", "1.5", "--d-safe", "0.5",
+    ]  # fmt: skip
+
+    def run(*extra):
+        code = main([*common, *map(str, extra)])
+        out = capsys.readouterr()
+        return code, json.loads(out.out.strip().splitlines()[-1]), out.err
+
+    code, payload, _ = run("--warm-start", warm_start.path, "--out", tmp_path / "t.npz")
+    assert code == EXIT_OK
+    assert payload["warm_start"]["used"] is True
+    assert payload["warm_start"]["predicted_horizon"] >= payload["horizon"] - 3
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a model")
+    broken.with_suffix(".json").write_text(warm_start.path.with_suffix(".json").read_text())
+    code, _, err = run("--warm-start", broken, "--out", tmp_path / "u.npz")
+    assert code == EXIT_BAD_INPUT
+    assert "broken.pt" in err
+    assert "weights_sha256" in err
+    code, _, err = run("--warm-start", warm_start.path, "--server", "http://127.0.0.1:9", "--out",
+                  tmp_path / "v.npz")  # fmt: skip
+    assert code == EXIT_BAD_INPUT
+    assert "--warm-start does not apply with --server" in err
