@@ -428,7 +428,7 @@ warmstart:
     hidden_sizes:
     - 128
     - 128
-    epochs: 3000
+    epochs: 1000
     learning_rate: 0.003
     weight_decay: 1.0e-05
     validation_fraction: 0.15
