@@ -18,7 +18,12 @@ exists, else the synthetic shear network of ``benchmarks/planner.py``. The machi
 average is printed before and after (a concurrent job inflates every figure). Last stdout line:
 the JSON summary.
 
+``--warm-start FILE`` starts the service with the learned warm start (docs/warm-start.md), so
+its GOMP-ST requests are warm-started; ``--record FILE`` also writes the JSON summary there
+(``results/benchmarks/…``, which benchmarks/README.md quotes).
+
     .venv/bin/python benchmarks/cold_start.py [--runs 5] [--problem FILE] [--model FILE]
+        [--warm-start FILE] [--record FILE]
 """
 
 from __future__ import annotations
@@ -133,9 +138,10 @@ def synthetic_model(directory: Path) -> Path:
 class Service:
     """``gompst serve --port 0`` in a subprocess."""
 
-    def __init__(self) -> None:
+    def __init__(self, warm_start: Path | None = None) -> None:
+        extra = [] if warm_start is None else ["--warm-start", str(warm_start)]
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "gompst", "serve", "--port", "0"],
+            [sys.executable, "-m", "gompst", "serve", "--port", "0", *extra],
             cwd=REPO_ROOT,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
@@ -165,6 +171,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--problem", type=Path, default=PROBLEM)
     parser.add_argument("--model", type=Path, default=None)
+    parser.add_argument("--warm-start", type=Path, default=None, help="the service's warm start")
+    parser.add_argument("--record", type=Path, default=None, help="also write the JSON here")
     args = parser.parse_args()
     load_before = os.getloadavg()
     tmp = Path(tempfile.mkdtemp(prefix="gompst-cold-"))
@@ -226,7 +234,8 @@ def main() -> None:
         )
 
     print("\n4. `gompst plan --server` (a fresh client process per request)")
-    service = Service()
+    service = Service(args.warm_start)
+    summary["service_warm_start"] = None if args.warm_start is None else str(args.warm_start)
     for preset in ("jgomp", "gompst"):
         cmd = [*python, "-m", "gompst", *plan_argv(preset, args.problem, model, tmp / "s.npz")]
         cmd += ["--server", service.url]
@@ -248,6 +257,10 @@ def main() -> None:
     load_after = os.getloadavg()
     summary["load_average_before_after"] = [load_before[0], load_after[0]]
     print(f"\nload average after: {load_after[0]:.2f} (1 min)")
+    if args.record is not None:
+        from gompst.io import atomic_write_json
+
+        atomic_write_json(args.record, {**summary, "command": " ".join(sys.argv)})
     print(json.dumps(summary, sort_keys=True))
 
 
