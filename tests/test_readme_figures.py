@@ -42,20 +42,26 @@ def test_results_readme_quotes_its_findings_from_files():
 
 @pytest.fixture
 def files(tmp_path):
-    (tmp_path / "a").mkdir()
-    (tmp_path / "a" / "m.json").write_text(
+    results = tmp_path / "results"  # the repository: tmp_path
+    (results / "a").mkdir(parents=True)
+    (results / "a" / "m.json").write_text(
         json.dumps(
             {
                 "x": {"1.3": 0.1337, "key with space": 7, "list": [3.0, 1.0, 2.0]},
                 "runs": [{"m": 1.3, "a": 0.0, "v": 5}, {"m": 1.3, "a": 90.0, "v": 6}],
+                "nested": [{"t": [3.0, None], "ok": True}, {"t": [1.0, 2.0], "ok": True}],
             }
         )
     )
-    (tmp_path / "t.csv").write_text(
+    (tmp_path / "p.yaml").write_text(
+        "cells:\n  paper:\n    mu: {nominal: 0.6}\n  strong:\n    mu: {nominal: 0.5}\n"
+        "limits: [150.0, 150.0, 150.0, 28.0]\n"
+    )
+    (results / "t.csv").write_text(
         "method,h,mass_kg,rate\njgomp,,1.3,0.25\ngompst,6,1.3,0.5\ngompst,6,1.50,0.75\n"
         "learned h=6,6,2.0,0.125\n"
     )
-    return ResultFiles(tmp_path)
+    return ResultFiles(results)
 
 
 def test_json_sources(files):
@@ -65,6 +71,33 @@ def test_json_sources(files):
     assert files.value("json[min]:a/m.json:x/list") == 1.0
     assert files.value("json[sum]:a/m.json:x/list") == 6.0
     assert files.value("json:a/m.json:runs/[m=1.3,a=90]/v") == 6
+
+
+def test_every_element_of_a_list(files):
+    assert files.value("json[sum]:a/m.json:runs/*/v") == 11
+    assert files.value("json[count]:a/m.json:runs/[*a=90]") == 1
+    assert files.value("json[max]:a/m.json:runs/[*m=1.3,a<90]/v") == 5
+    assert files.value("json[count]:a/m.json:runs/[*v>=5]") == 2
+    assert files.value("json[count]:a/m.json:runs/[*v>5]") == 1
+    assert files.value("json[min]:a/m.json:nested/*/t") == 1.0  # flattened, None skipped
+    assert files.value("json[count]:a/m.json:nested/*/t") == 3
+    assert files.value("json[sum]:a/m.json:nested/*/ok") == 2  # true ones
+    assert files.value("json[count]:a/m.json:nested/[*t>0]") == 0  # a list is no number
+    assert files.value("json[max]:a/m.json:x/*") == 7  # every value of an object, flattened
+
+
+def test_yaml_sources_read_the_repository(files, tmp_path):
+    assert files.value("yaml:p.yaml:cells/paper/mu/nominal") == 0.6
+    assert files.value("yaml[max]:p.yaml:cells/*/mu/nominal") == 0.6
+    assert files.value("yaml:p.yaml:limits/3") == 28.0
+    elsewhere = ResultFiles(tmp_path / "results", repo_root=tmp_path / "results" / "a")
+    with pytest.raises(FigureError, match="no file"):
+        elsewhere.value("yaml:p.yaml:limits/3")
+
+
+def test_the_committed_parameters_are_readable():
+    files = ResultFiles(ROOT / "results")
+    assert files.value("yaml:params.yaml:cells/strong/gravity_m_s2") == 9.81
 
 
 def test_csv_sources(files):
@@ -92,7 +125,14 @@ def test_csv_sources(files):
         ("csv:t.csv:colour=red:rate", "bad filter 'colour=red'"),
         ("csv:t.csv::speed", "no column 'speed'"),
         ("csv[median]:t.csv::rate", "unknown aggregate 'median'"),
-        ("yaml:t.csv:x", "expected 'json…:…' or 'csv…:…'"),
+        ("xml:t.csv:x", "expected 'json…:…', 'yaml…:…' or 'csv…:…'"),
+        ("json:a/m.json:runs/*/v", "'*' gives a list, name an aggregate"),
+        ("json[max]:a/m.json:runs/[*]", "'max' needs numbers"),
+        ("json[max]:a/m.json:runs/[*m>x]/v", "bad element filter"),
+        ("json[max]:a/m.json:runs/[*m=2]/v", "is not a non-empty list"),
+        ("json[count]:a/m.json:runs/*/w", "has no key runs/*/w"),
+        ("yaml:p.yaml:cells/none", "has no key cells/none"),
+        ("yaml:none.yaml:x", "no file"),
         ("csv:t.csv:rate", "expected csv:<file>:<filters>:<column>"),
     ],
 )

@@ -11,6 +11,16 @@ root (``paths.results_root``):
   hold dots, e.g. ``json:paper/quoted.json:trials/dropped``; a space is written ``%20``, a list
   element by its index or by its fields, ``[mass_kg=1.3,angle_deg=0]``);
 - ``json[min|max|sum|count|mean]:<file>:<keys>``: that aggregate over a list of numbers;
+- a key ``*`` takes every element of a list (every value of an object) and ``[*<filters>]``
+  every element whose fields pass the filters, the keys after it applying to each: the source
+  is then a list, for an aggregate only (nested lists are flattened; ``None`` is skipped and
+  not counted; ``count`` counts elements of any kind, ``sum`` of booleans counts the true ones:
+  ``json[count]:paper/cell/calibration.json:property_4_pressure_lead/runs/[*angle_deg=0]``).
+  An element filter is ``field=value`` or, for a number, ``field<value`` (``<=``, ``>``,
+  ``>=``): ``[*angle_deg=90,manifold_lead_ms>=30]``;
+- ``yaml:<file>:<keys>`` (and ``yaml[…]``): a value of a YAML file *of the repository* (the
+  parent of the results root unless :class:`ResultFiles` is told otherwise), with the keys of
+  ``json:``; for the parameters a README quotes, ``yaml:params.yaml:cells/paper/cup/…``;
 - ``csv:<file>:<col>=<value>,...:<column>``: ``column`` of the one row of a CSV file whose
   columns equal the values (numbers compared as numbers, an empty value matches an empty cell,
   a space is written ``%20``);
@@ -74,54 +84,61 @@ def quoted_figures(text: str) -> list[QuotedFigure]:
 class ResultFiles:
     """Reads sources below ``root`` (the results root), each file once."""
 
-    def __init__(self, root: Path | str) -> None:
+    def __init__(self, root: Path | str, repo_root: Path | str | None = None) -> None:
         self.root = Path(root)
+        self.repo_root = self.root.parent if repo_root is None else Path(repo_root)
         self._json: dict[str, Any] = {}
         self._csv: dict[str, pd.DataFrame] = {}
 
     def value(self, source: str) -> Any:
         """The value ``source`` names. Raises :class:`FigureError` saying what is missing."""
         kind, sep, rest = source.partition(":")
-        m = re.fullmatch(r"(json|csv)(?:\[(\w+)\])?", kind)
+        m = re.fullmatch(r"(json|yaml|csv)(?:\[(\w+)\])?", kind)
         if not sep or m is None:
-            raise FigureError(f"source '{source}': expected 'json…:…' or 'csv…:…'")
+            raise FigureError(f"source '{source}': expected 'json…:…', 'yaml…:…' or 'csv…:…'")
         aggregate = None
         if m[2] is not None:
             if m[2] not in AGGREGATES:
                 raise FigureError(f"source '{source}': unknown aggregate '{m[2]}'")
             aggregate = AGGREGATES[m[2]]
-        if m[1] == "json":
+        if m[1] in ("json", "yaml"):
             file, sep, keys = rest.partition(":")
             if not sep or not keys:
-                raise FigureError(f"source '{source}': expected json:<file>:<key>/<key>…")
-            value = self._json_value(file, [unquote(k) for k in keys.split("/")], source)
+                raise FigureError(f"source '{source}': expected {m[1]}:<file>:<key>/<key>…")
+            parts = [unquote(k) for k in keys.split("/")]
+            value, many = self._tree_value(m[1], file, parts, source)
             if aggregate is None:
+                if many:
+                    raise FigureError(f"source '{source}': '*' gives a list, name an aggregate")
                 return value
-            if not isinstance(value, list) or not value:
+            if not isinstance(value, list) or (not value and m[2] != "count"):
                 raise FigureError(f"source '{source}': {file}:{keys} is not a non-empty list")
-            return aggregate(pd.Series(value, dtype=float))
+            return _aggregate(m[2], value, source)
         parts = rest.split(":")
         if len(parts) != 3:
             raise FigureError(f"source '{source}': expected csv:<file>:<filters>:<column>")
         return self._csv_value(*parts, aggregate=aggregate, source=source)
 
-    def _json_value(self, file: str, keys: list[str], source: str) -> Any:
-        if file not in self._json:
-            path = self.root / file
+    def _tree_value(self, kind: str, file: str, keys: list[str], source: str) -> tuple[Any, bool]:
+        """The value at ``keys`` of a JSON (results root) or YAML (repository) file, and whether
+        a ``*`` key made it a list of values."""
+        cache = f"{kind}:{file}"
+        if cache not in self._json:
+            path = (self.root if kind == "json" else self.repo_root) / file
             if not path.is_file():
                 raise FigureError(f"source '{source}': no file {path}")
-            self._json[file] = json.loads(path.read_text(encoding="utf-8"))
-        value = self._json[file]
-        for i, key in enumerate(keys):
-            if isinstance(value, list) and key.startswith("[") and key.endswith("]"):
-                value = _select(value, key[1:-1], f"source '{source}': {file}")
-            elif isinstance(value, list) and key.isdigit() and int(key) < len(value):
-                value = value[int(key)]
-            elif isinstance(value, dict) and key in value:
-                value = value[key]
+            if kind == "json":
+                self._json[cache] = json.loads(path.read_text(encoding="utf-8"))
             else:
-                raise FigureError(f"source '{source}': {file} has no key {'/'.join(keys[: i + 1])}")
-        return value
+                from gompst.inputfiles import InputFileError, load_yaml_file
+
+                try:
+                    self._json[cache] = load_yaml_file(path)
+                except InputFileError as exc:
+                    raise FigureError(f"source '{source}': {exc}") from None
+        where = f"source '{source}': {file}"
+        many = any(k == "*" or k.startswith("[*") for k in keys)
+        return _walk(self._json[cache], keys, 0, where, keys), many
 
     def _csv_value(self, file: str, filters: str, column: str, *, aggregate, source: str) -> Any:
         if file not in self._csv:
@@ -153,19 +170,87 @@ class ResultFiles:
         return _number(values.iloc[0])
 
 
-def _select(items: list, filters: str, where: str) -> Any:
-    """The one element of a list of objects whose fields equal ``filters`` (``a=1,b=x``)."""
-    pairs = [item.partition("=") for item in filters.split(",") if item]
-    if not pairs or any(not sep for _, sep, _ in pairs):
+def _walk(value: Any, keys: list[str], i: int, where: str, all_keys: list[str]) -> Any:
+    """``value`` at ``keys[i:]``; a ``*`` or ``[*…]`` key maps the rest over the elements."""
+    for j in range(i, len(keys)):
+        key = keys[j]
+        if key == "*" and isinstance(value, list | dict):
+            items = value if isinstance(value, list) else list(value.values())
+            return [_walk(x, keys, j + 1, where, all_keys) for x in items]
+        if key.startswith("[*") and key.endswith("]") and isinstance(value, list):
+            chosen = _matching(value, key[2:-1], where) if key != "[*]" else value
+            return [_walk(x, keys, j + 1, where, all_keys) for x in chosen]
+        if isinstance(value, list) and key.startswith("[") and key.endswith("]"):
+            value = _select(value, key[1:-1], where)
+        elif isinstance(value, list) and key.isdigit() and int(key) < len(value):
+            value = value[int(key)]
+        elif isinstance(value, dict) and key in value:
+            value = value[key]
+        else:
+            raise FigureError(f"{where} has no key {'/'.join(all_keys[: j + 1])}")
+    return value
+
+
+FILTER = re.compile(r"(?P<field>[^<>=]+)(?P<op><=|>=|<|>|=)(?P<value>.*)")
+ORDER: dict[str, Callable[[float, float], bool]] = {
+    "<": lambda a, b: a < b,
+    "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b,
+    ">=": lambda a, b: a >= b,
+}
+
+
+def _passes(x: Any, field: str, op: str, wanted: str) -> bool:
+    if not isinstance(x, dict) or field not in x:
+        return False
+    if op == "=":
+        return _same(str(x[field]), wanted)
+    v = x[field]
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False  # None (no value) passes no comparison
+    return ORDER[op](float(v), float(wanted))
+
+
+def _matching(items: list, filters: str, where: str) -> list:
+    """The elements of a list of objects whose fields pass ``filters`` (``a=1,b>=2``)."""
+    parsed = [FILTER.fullmatch(item) for item in filters.split(",") if item]
+    if not parsed or any(p is None for p in parsed):
         raise FigureError(f"{where}: bad element filter '[{filters}]'")
-    matches = [
+    for p in parsed:
+        if p["op"] != "=":
+            try:
+                float(p["value"])
+            except ValueError:
+                raise FigureError(f"{where}: bad element filter '[{filters}]'") from None
+    return [
         x
         for x in items
-        if isinstance(x, dict) and all(k in x and _same(str(x[k]), unquote(v)) for k, _, v in pairs)
+        if all(_passes(x, p["field"], p["op"], unquote(p["value"])) for p in parsed)
     ]
+
+
+def _select(items: list, filters: str, where: str) -> Any:
+    """The one element of a list of objects whose fields pass ``filters`` (``a=1,b=x``)."""
+    matches = _matching(items, filters, where)
     if len(matches) != 1:
         raise FigureError(f"{where}: {len(matches)} elements match '[{filters}]', need one")
     return matches[0]
+
+
+def _flatten(value: Any) -> list:
+    if isinstance(value, list):
+        return [y for x in value for y in _flatten(x)]
+    return [value]
+
+
+def _aggregate(name: str, value: list, source: str) -> Any:
+    """Aggregate ``name`` over the (flattened) list ``value``, ``None`` skipped."""
+    items = [x for x in _flatten(value) if x is not None]
+    if name == "count":
+        return len(items)
+    if any(isinstance(x, str | dict) for x in items) or not items:
+        raise FigureError(f"source '{source}': '{name}' needs numbers, got {items[:3]!r}")
+    return AGGREGATES[name](pd.Series([float(x) for x in items], dtype=float))
 
 
 def _number(cell: str) -> Any:
