@@ -47,11 +47,11 @@ DT = 0.024
 @pytest.fixture(scope="module")
 def cfg_factory(tmp_path_factory, shear_model_writer):
     """``make(problems, held_back, paper_requests)``: the paper regime's parameters with the
-    models folder pointing at synthetic shear models h1 and h6 (5 m/s²: the row binds on some
+    models folder pointing at synthetic shear models h1 and h6 (3 m/s²: the row binds on most
     requests) and a small request set."""
     models = tmp_path_factory.mktemp("ws_models")
     for h in (1, 6):
-        shear_model_writer(models / f"h{h}" / "model.pt", h=h, t_step_s=DT, threshold_m_s2=5.0)
+        shear_model_writer(models / f"h{h}" / "model.pt", h=h, t_step_s=DT, threshold_m_s2=3.0)
 
     def make(problems: int, held_back: int, paper_requests: int):
         raw = OmegaConf.to_container(regime_view(compose_params(), "paper"), resolve=True)
@@ -301,6 +301,7 @@ def test_warm_start_never_lengthens_a_plan_nor_reports_an_infeasible_one(
     trajectory passes the feasibility check re-run here with the plan's own constraints."""
     cfg, warm_start, held = trained
     assert held
+    used = 0
     for req, cold_row in held:
         request = PlanRequest(
             problem_from_dict(req.problem),
@@ -310,8 +311,10 @@ def test_warm_start_never_lengthens_a_plan_nor_reports_an_infeasible_one(
             d_safe=req.d_safe,
         )
         warm = plan(request, robot, planner_settings, cache=qp_cache, warm_start=warm_start)
-        assert warm.warm_start is not None
-        assert warm.warm_start.used, warm.warm_start
+        use = warm.warm_start
+        assert use is not None
+        assert use.used, use  # the held-back requests are in the cell and models it was trained for
+        used += use.used
         assert warm.feasible == cold_row["feasible"], (req.index, warm.reason)
         if not warm.feasible:
             continue
@@ -339,7 +342,8 @@ def test_warm_start_never_lengthens_a_plan_nor_reports_an_infeasible_one(
             suction=[preset_suction_constraint(resolved(request), robot, DT)],
         )
         assert report.feasible, report.reason
-        assert traj.metadata["warm_start"]["used"] is True
+        assert traj.metadata["warm_start"] == use.to_json()
+    assert used >= 1, "no held-back request was warm-started: the test would check nothing"
 
 
 def test_gompst_plan_warm_start_option(trained, tmp_path, capsys):
