@@ -23,12 +23,21 @@ import yaml
 
 from gompst.cli import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, main
 from gompst.config import REPO_ROOT
+from gompst.kernels import PINNED_KERNELS
 from gompst.planner.trajectory import Trajectory
 
 PAPER = REPO_ROOT / "conf" / "problem" / "files"
 P09 = PAPER / "transport_0.9m.yaml"
 P10 = PAPER / "transport_1.0m.yaml"  # J-GOMP plans it in ~0.2 s: the cheap request
 STARTUP_TIMEOUT_S = 120.0
+
+
+def same_kernels_env() -> dict[str, str]:
+    """The environment for a ``gompst`` subprocess whose plans are compared byte for byte with
+    this process's: ``gompst`` pins the CPU kernels (gompst.kernels) unless told not to, and
+    this test process runs with whatever kernels it loaded."""
+    pinned = all(os.environ.get(k) == v for k, v in PINNED_KERNELS.items())
+    return dict(os.environ) if pinned else {**os.environ, "GOMPST_CPU_KERNELS": "native"}
 
 
 class Service:
@@ -39,6 +48,7 @@ class Service:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "gompst", "serve", "--port", "0"],
             cwd=REPO_ROOT,
+            env=same_kernels_env(),
             stdout=subprocess.PIPE,
             stderr=self.stderr,
             text=True,
