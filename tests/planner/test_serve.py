@@ -23,21 +23,12 @@ import yaml
 
 from gompst.cli import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, main
 from gompst.config import REPO_ROOT
-from gompst.kernels import PINNED_KERNELS
 from gompst.planner.trajectory import Trajectory
 
 PAPER = REPO_ROOT / "conf" / "problem" / "files"
 P09 = PAPER / "transport_0.9m.yaml"
 P10 = PAPER / "transport_1.0m.yaml"  # J-GOMP plans it in ~0.2 s: the cheap request
 STARTUP_TIMEOUT_S = 120.0
-
-
-def same_kernels_env() -> dict[str, str]:
-    """The environment for a ``gompst`` subprocess whose plans are compared byte for byte with
-    this process's: ``gompst`` pins the CPU kernels (gompst.kernels) unless told not to, and
-    this test process runs with whatever kernels it loaded."""
-    pinned = all(os.environ.get(k) == v for k, v in PINNED_KERNELS.items())
-    return dict(os.environ) if pinned else {**os.environ, "GOMPST_CPU_KERNELS": "native"}
 
 
 class Service:
@@ -48,7 +39,6 @@ class Service:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "gompst", "serve", "--port", "0"],
             cwd=REPO_ROOT,
-            env=same_kernels_env(),
             stdout=subprocess.PIPE,
             stderr=self.stderr,
             text=True,
@@ -108,6 +98,22 @@ def _cli(capsys, *argv) -> tuple[int, dict]:
     return code, payload
 
 
+def _fresh_cli(*argv) -> tuple[int, dict]:
+    """``gompst plan`` in a fresh process: what the service's answers are compared with byte
+    for byte. Not in this process, whose plans can differ from a fresh process's in the last
+    bit after other plans (docs/reproducibility.md, in-process history), and whose CPU kernels
+    are not pinned (``gompst`` pins them in a process of its own: gompst.kernels)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "gompst", "plan", *map(str, argv)],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    return proc.returncode, json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def _arrays_equal(a: Path, b: Path) -> bool:
     ta, tb = Trajectory.load(a), Trajectory.load(b)
     return ta.t_step_s == tb.t_step_s and all(
@@ -125,7 +131,7 @@ def test_service_answers_what_the_command_prints(
     argv = [
         word for key, value in options.items() for word in (f"--{key}".replace("_", "-"), value)
     ]
-    code, cli = _cli(capsys, "--problem", P09, "--out", tmp_path / "cli.npz", *argv)
+    code, cli = _fresh_cli("--problem", P09, "--out", tmp_path / "cli.npz", *argv)
     assert code == EXIT_OK, cli
     status, served = service.post(
         "/plan", {"problem": str(P09), "out": str(tmp_path / "served.npz"), **options}
@@ -236,8 +242,8 @@ def test_plan_server_exit_codes_and_out(service, tmp_path, capsys, loose_shear_m
     assert payload["exit_code"] == EXIT_OK
     assert payload["out"] == str(out)
     assert "trajectory_npz_b64" not in payload
-    code_local, local = _cli(
-        capsys, "--problem", P10, "--planner", "jgomp", "--out", tmp_path / "l.npz"
+    code_local, local = _fresh_cli(
+        "--problem", P10, "--planner", "jgomp", "--out", tmp_path / "l.npz"
     )
     assert code_local == EXIT_OK
     assert set(payload) == set(local) | {"exit_code"}
