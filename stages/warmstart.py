@@ -19,7 +19,6 @@ import gompst.pinned_kernels  # noqa: F401  (first: pins numpy's/torch's CPU ker
 # isort: split
 import argparse
 import logging
-import math
 import sys
 import time
 from pathlib import Path
@@ -97,10 +96,11 @@ def run_train(cfg, out_dir: Path, results_dir: Path) -> None:
         path_knots,
         request_inputs,
         save_warm_start,
+        start_horizon,
     )
     from gompst.learn.warmstart_train import WarmStartTrainConfig, train_warm_start
     from gompst.planner import PlannerSettings
-    from gompst.planner.horizon import ruckig_time_optimal
+    from gompst.planner.horizon import ruckig_horizon, ruckig_time_optimal
     from gompst.problem import load_problem_set
     from gompst.robot.model import load_robot_from_params
 
@@ -114,12 +114,8 @@ def run_train(cfg, out_dir: Path, results_dir: Path) -> None:
     dt = planner.t_step_s
     h0 = np.array(
         [
-            max(
-                1,
-                math.ceil(
-                    ruckig_time_optimal(s, g, robot.qd_max, robot.qdd_max, robot.qddd_max) / dt
-                    - 1e-9
-                ),
+            ruckig_horizon(
+                ruckig_time_optimal(s, g, robot.qd_max, robot.qdd_max, robot.qddd_max), dt
             )
             for s, g in zip(data["start_q"], data["goal_q"], strict=True)
         ]
@@ -153,9 +149,7 @@ def run_train(cfg, out_dir: Path, results_dir: Path) -> None:
 
     with torch.no_grad():
         pred = module(torch.as_tensor(inputs, dtype=torch.float64)).numpy()
-    predicted = np.maximum(
-        h0 - 2, np.ceil(h0 * np.exp(pred[:, 0]) + fit.horizon_offset_steps - 1e-9)
-    )
+    predicted = start_horizon(h0, pred[:, 0], fit.horizon_offset_steps)
     knot_error = np.sqrt(np.mean((pred[:, 1:].reshape(knots.shape) - knots) ** 2, axis=(1, 2)))
 
     def figures(mask: np.ndarray) -> dict:

@@ -36,7 +36,7 @@ from gompst.learn.warmstart import (
 from gompst.learn.warmstart_train import WarmStartTrainConfig, train_warm_start
 from gompst.planner import PlanRequest, plan
 from gompst.planner.feasibility import check_feasibility
-from gompst.planner.horizon import ruckig_time_optimal
+from gompst.planner.horizon import ruckig_horizon, ruckig_time_optimal
 from gompst.planner.session import collision_constraint, preset_suction_constraint
 from gompst.planner.warmstart import LearnedWarmStart, model_weights_sha256
 from gompst.problem import load_problem_set, problem_from_dict
@@ -242,12 +242,11 @@ def trained(cfg_factory, robot, tmp_path_factory):
     )
     h0 = np.array(
         [
-            math.ceil(
+            ruckig_horizon(
                 ruckig_time_optimal(
                     r["start_q"], r["goal_q"], robot.qd_max, robot.qdd_max, robot.qddd_max
-                )
-                / DT
-                - 1e-9
+                ),
+                DT,
             )
             for r in train
         ]

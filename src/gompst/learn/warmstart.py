@@ -30,6 +30,7 @@ from torch import nn
 
 from gompst.io import atomic_write_bytes, atomic_write_json
 from gompst.learn.modelfile import MAX_CARD_BYTES, MAX_WEIGHTS_BYTES, ModelFileError
+from gompst.learn.modelfile import _field as _card_field  # the same typed-field check as g_θ's
 
 __all__ = [
     "INPUT_DEFINITION",
@@ -40,6 +41,7 @@ __all__ = [
     "path_knots",
     "request_inputs",
     "save_warm_start",
+    "start_horizon",
 ]
 
 INPUT_DEFINITION = "start_q6+goal_q6+mass_kg+d_safe+model_onehot"
@@ -65,6 +67,13 @@ def path_knots(q: np.ndarray, horizon: int, knots: int) -> np.ndarray:
     s = line_profile(tau)[0]
     line = q[0] + s[:, None] * (q[horizon] - q[0])
     return sampled - line
+
+
+def start_horizon(h0, log_ratio, offset_steps: float):
+    """The horizon the search starts at: ``⌈H_0 · exp(log_ratio) + offset⌉``, at least
+    ``H_0 − 2`` and 1 (steps; numpy arrays or scalars, elementwise)."""
+    predicted = np.ceil(np.asarray(h0) * np.exp(log_ratio) + offset_steps - 1e-9)
+    return np.maximum(np.maximum(np.asarray(h0) - 2, 1), predicted).astype(np.int64)
 
 
 class WarmStartNet(nn.Module):
@@ -174,15 +183,6 @@ def save_warm_start(path: Path | str, module: WarmStartNet, card: WarmStartCard)
     return written
 
 
-def _card_field(card_file: Path, raw: dict, key: str, kind: type | tuple[type, ...]) -> Any:
-    if key not in raw:
-        raise ModelFileError(card_file, f"card field '{key}' is missing")
-    value = raw[key]
-    if not isinstance(value, kind) or isinstance(value, bool):
-        raise ModelFileError(card_file, f"card field '{key}' has type {type(value).__name__}")
-    return value
-
-
 def read_warm_start_card(card_file: Path | str) -> WarmStartCard:
     """Parse and validate a warm-start card (strict JSON, known fields of their types, the input
     definition :data:`INPUT_DEFINITION`). Raises :class:`ModelFileError` naming the field."""
@@ -237,7 +237,7 @@ def read_warm_start_card(card_file: Path | str) -> WarmStartCard:
         if (
             not isinstance(values, list)
             or len(values) != size
-            or not all(isinstance(v, int | float) and math.isfinite(v) for v in values)
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
         ):
             raise ModelFileError(
                 card_file, f"card field 'normalisation.{key}' must be {size} finite numbers"
@@ -245,8 +245,8 @@ def read_warm_start_card(card_file: Path | str) -> WarmStartCard:
     weights_sha = _card_field(card_file, raw, "weights_sha256", str)
     if len(weights_sha) != 64:
         raise ModelFileError(card_file, "card field 'weights_sha256' must be a 64-digit hex digest")
-    offset = _card_field(card_file, raw, "horizon_offset_steps", int | float)
-    t_step = _card_field(card_file, raw, "t_step_s", int | float)
+    offset = _card_field(card_file, raw, "horizon_offset_steps", (int, float))
+    t_step = _card_field(card_file, raw, "t_step_s", (int, float))
     if not (math.isfinite(offset) and math.isfinite(t_step) and t_step > 0):
         raise ModelFileError(card_file, "card fields 't_step_s'/'horizon_offset_steps' invalid")
     return WarmStartCard(

@@ -43,6 +43,7 @@ __all__ = [
     "grown_horizon",
     "interpolate_warm_start",
     "reference_start",
+    "ruckig_horizon",
     "ruckig_time_optimal",
     "scaled_estimate",
     "scaled_estimate_start",
@@ -81,6 +82,11 @@ def ruckig_time_optimal(
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise ValueError(f"Ruckig could not compute a time-optimal motion: {result}")
     return float(traj.duration)
+
+
+def ruckig_horizon(ruckig_time_s: float, t_step_s: float) -> int:
+    """``H_0``: the steps of ``t_step_s`` that hold Ruckig's time-optimal duration (at least 1)."""
+    return max(1, math.ceil(ruckig_time_s / t_step_s - 1e-9))
 
 
 def interpolate_warm_start(x: np.ndarray, horizon_old: int, horizon_new: int, n: int) -> np.ndarray:

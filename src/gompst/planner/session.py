@@ -35,6 +35,7 @@ from gompst.planner.horizon import (
     StartChoice,
     interpolate_warm_start,
     reference_start,
+    ruckig_horizon,
     ruckig_time_optimal,
     scaled_estimate_start,
     search_horizon,
@@ -453,7 +454,7 @@ class PlanSession:
         self.t_ruckig = ruckig_time_optimal(
             self.start_q, self.goal_q, robot.qd_max, robot.qdd_max, robot.qddd_max
         )
-        self.h0 = max(1, math.ceil(self.t_ruckig / self.dt - 1e-9))
+        self.h0 = ruckig_horizon(self.t_ruckig, self.dt)
         self.h_max = max(self.h0, int(settings.max_motion_time_s / self.dt))
         self.trust_scale = default_trust_scale(robot.qd_max, robot.qdd_max)
         self.stats = PlanStats()

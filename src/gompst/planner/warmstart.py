@@ -16,7 +16,6 @@ uses its default start.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -115,7 +114,7 @@ class LearnedWarmStart:
         import torch
         from scipy.interpolate import CubicSpline
 
-        from gompst.learn.warmstart import line_profile, request_inputs
+        from gompst.learn.warmstart import line_profile, request_inputs, start_horizon
 
         n_models = len(self.card.models)
         inputs = request_inputs(
@@ -123,8 +122,7 @@ class LearnedWarmStart:
         )
         with torch.no_grad():
             out = self._module(torch.as_tensor(inputs, dtype=torch.float64)).numpy()[0]
-        predicted = h0 * math.exp(float(out[0])) + self.card.horizon_offset_steps
-        horizon = int(min(h_max, max(h0 - 2, 1, math.ceil(predicted - 1e-9))))
+        horizon = min(h_max, int(start_horizon(h0, float(out[0]), self.card.horizon_offset_steps)))
         knots = self.card.knots
         tau_knots = np.arange(knots + 2) / (knots + 1)
         offsets = np.zeros((knots + 2, 6))
