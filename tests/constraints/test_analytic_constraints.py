@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from gompst.config import settings
+from gompst.config import ConfigError, settings
 from gompst.constraints.analytic import (
     MultimodalConstraint,
     UnimodalConstraint,
     load_analytic_models,
+    multimodal_ratio,
     save_analytic_models,
 )
 from gompst.constraints.multimodal_model import (
@@ -217,3 +218,96 @@ def test_multimodal_limit_is_clamped_beyond_fit_range(robot):
     p, dp = con.limit(np.array([0.5, 2.0]))
     np.testing.assert_allclose(p, [10.5, 11.0])
     np.testing.assert_allclose(dp, [1.0, 0.0])
+
+
+def test_multimodal_ratio_is_the_norm_over_the_clamped_polynomial():
+    """‖s‖ / p(min(θ, θ_max)) by hand: p(θ) = 10 + 4θ, θ_max = π/2."""
+    coeffs = np.array([10.0, 4.0, 0.0, 0.0, 0.0])
+    s = np.array(
+        [
+            [0.0, 0.0, -12.0],  # θ = 0: 12 / 10
+            [5.0, 0.0, -5.0],  # θ = π/4: √50 / (10 + π)
+            [0.0, -3.0, 0.0],  # θ = π/2: 3 / (10 + 2π)
+            [0.0, 0.0, 7.0],  # θ = π, clamped at π/2: 7 / (10 + 2π)
+        ]
+    )
+    expected = [
+        1.2,
+        math.sqrt(50.0) / (10.0 + math.pi),
+        3 / (10 + 2 * math.pi),
+        7 / (10 + 2 * math.pi),
+    ]
+    np.testing.assert_allclose(multimodal_ratio(s, coeffs, math.pi / 2), expected, rtol=1e-12)
+    # a limit that reaches zero must not divide by zero: the ratio is huge, not inf/nan
+    tiny = multimodal_ratio(np.array([[0.0, 0.0, -1.0]]), np.zeros(5), 1.0)
+    assert np.isfinite(tiny).all()
+    assert tiny[0] > 1e8
+
+
+def test_datasheet_at_another_vacuum_changes_only_the_vacuum(sheet):
+    other = sheet.with_vacuum(55.0)
+    assert other.vacuum_kpa_gauge == 55.0
+    assert type(other.vacuum_kpa_gauge) is float
+    assert other.suction_force_per_cup_n == pytest.approx(55.0e3 * sheet.cup_area_m2)
+    np.testing.assert_array_equal(other.cup_xy_m, sheet.cup_xy_m)
+    assert (other.cup_area_m2, other.friction_mu, other.footprint_m, other.density_kg_m3) == (
+        sheet.cup_area_m2,
+        sheet.friction_mu,
+        sheet.footprint_m,
+        sheet.density_kg_m3,
+    )
+    assert sheet.vacuum_kpa_gauge != 55.0  # the original is unchanged (frozen, replaced)
+    assert sheet.with_vacuum(1e-6).vacuum_kpa_gauge == 1e-6
+    for bad in (0.0, -5.0, float("nan"), float("inf")):
+        with pytest.raises(
+            ConfigError, match=f"vacuum must be a positive number of kPa, got {bad}"
+        ):
+            sheet.with_vacuum(bad)
+
+
+def test_datasheet_from_gripper_copies_the_gripper_and_the_block(params):
+    gripper = settings(params, "gripper", GripperSpec)
+    sheet = SuctionDatasheet.from_gripper(gripper, (0.08, 0.125), 7000.0)
+    assert sheet.cup_xy_m.shape == (gripper.cup_positions_tool.shape[0], 2)
+    np.testing.assert_array_equal(sheet.cup_xy_m, gripper.cup_positions_tool[:, :2])
+    assert not np.shares_memory(sheet.cup_xy_m, gripper.cup_positions_tool)
+    assert sheet.footprint_m == (0.08, 0.125)
+    assert sheet.density_kg_m3 == 7000.0
+    assert (sheet.cup_area_m2, sheet.vacuum_kpa_gauge, sheet.friction_mu) == (
+        gripper.cup_area_m2,
+        gripper.vacuum_kpa_gauge,
+        gripper.friction_mu,
+    )
+    # a block of 0.08 × 0.125 m at 7000 kg/m³: 1.4 kg is 20 mm tall, centroid 10 mm
+    assert sheet.centroid_height_m(1.4) == pytest.approx(0.010, rel=1e-12)
+    assert SuctionDatasheet.from_gripper(gripper, [0.1, 0.1], 1e-3).density_kg_m3 == 1e-3
+    for footprint in ((0.1,), (0.1, 0.1, 0.1), (0.0, 0.1), (0.1, -0.2)):
+        with pytest.raises(
+            ValueError, match=r"^block footprint must be 2 positive numbers, got \("
+        ):
+            SuctionDatasheet.from_gripper(gripper, footprint, 7850.0)
+    for density in (0.0, -1.0, math.nan):
+        with pytest.raises(ValueError, match=f"^block density must be > 0, got {density}$"):
+            SuctionDatasheet.from_gripper(gripper, (0.1, 0.1), density)
+
+
+def test_load_angle_of_integer_small_and_zero_loads():
+    # integer input: the angle and its gradient are computed in floating point
+    theta, grad = load_angle(np.array([[3, 0, -4]]))
+    assert grad.dtype == float
+    np.testing.assert_allclose(theta, [math.atan2(3.0, 4.0)])
+    np.testing.assert_allclose(grad, [[4.0 / 25.0, 0.0, 3.0 / 25.0]])
+    # small loads (‖s‖ < 1 m/s²): the gradient scales as 1/‖s‖, checked by finite differences
+    rng = np.random.default_rng(12)
+    s = rng.normal(0.0, 0.2, size=(10, 3))
+    _, grad = load_angle(s)
+    for d in range(3):
+        e = np.zeros(3)
+        e[d] = 1e-7
+        fd = (load_angle(s + e)[0] - load_angle(s - e)[0]) / 2e-7
+        np.testing.assert_allclose(grad[:, d], fd, rtol=1e-5, atol=1e-6)
+    # no load: an angle in [0, π] (atan2 of signed zeros: π for s_z = +0) and a finite, zero
+    # gradient (no 0/0); every row it enters has ‖s‖ = 0 there
+    theta, grad = load_angle(np.zeros((1, 3)))
+    assert 0.0 <= theta[0] <= math.pi
+    assert grad.tolist() == [[0.0, 0.0, 0.0]]

@@ -7,7 +7,12 @@ import pytest
 import torch
 
 from gompst.constraints.base import TrajectoryConstraint
-from gompst.constraints.learned import LearnedSuctionConstraint, network_inputs, window_index
+from gompst.constraints.learned import (
+    LearnedSuctionConstraint,
+    g_along_trajectory,
+    network_inputs,
+    window_index,
+)
 from gompst.learn.mlp import SuctionMLP
 from gompst.learn.modelfile import ModelCard, ModelFileError, load_model, save_model
 from gompst.robot.specific_force import specific_force
@@ -127,3 +132,65 @@ def test_bad_arguments(robot, tmp_path):
     q = np.tile(robot.home_q, (3, 1))
     with pytest.raises(ValueError, match="shapes differ"):
         con.evaluate(q, np.zeros((2, 6)), np.zeros((3, 6)))
+
+
+def _save(net: SuctionMLP, path, t_step_s: float = 0.024):
+    card = ModelCard(
+        h=net.h,
+        t_step_s=t_step_s,
+        hidden_sizes=(16, 16),
+        normalisation={"mean": net.input_mean.tolist(), "std": net.input_std.tolist()},
+        training_data_hash="none",
+    )
+    save_model(path, net, card)
+    return path
+
+
+def _manual_probabilities(net: SuctionMLP, s: np.ndarray, mass_kg: float) -> np.ndarray:
+    """The float32 module on explicitly padded windows, oldest first, then the mass."""
+    h = net.h
+    out = []
+    for t in range(s.shape[0]):
+        win = [s[max(t - h + 1 + j, 0)] for j in range(h)]
+        x = torch.tensor(np.concatenate([*win, [mass_kg]]), dtype=torch.float32)[None]
+        out.append(float(net(x).detach()[0]))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("scale", ["probability", "logit"])
+def test_probabilities_are_probabilities_in_either_scale(robot, make_trajectory, scale):
+    """``probabilities`` is g_θ itself whatever the rows' scale, on the padded windows and the
+    constraint's mass."""
+    q, qd, qdd = make_trajectory(robot, 8, seed=8)
+    net = make_net(6, seed=9)
+    con = LearnedSuctionConstraint(robot, net, mass_kg=1.9, d_safe=0.5, scale=scale)
+    s = specific_force(robot, q, qd, qdd)
+    g = con.probabilities(s)
+    assert g.shape == (8,)
+    np.testing.assert_allclose(g, _manual_probabilities(net, s, 1.9), atol=1e-5)
+    assert np.all((g > 0.0) & (g < 1.0))
+    assert np.ptp(g) > 1e-3, "the test trajectory must give different windows"
+
+
+def test_g_along_trajectory_reads_the_model_file_at_the_trajectorys_step(
+    robot, make_trajectory, tmp_path
+):
+    from types import SimpleNamespace
+
+    net = make_net(6, seed=13)
+    path = _save(net, tmp_path / "m.pt", t_step_s=0.024)
+    q, qd, qdd = make_trajectory(robot, 7, seed=14)
+    traj = SimpleNamespace(q=q, qd=qd, qdd=qdd, t_step_s=np.float64(0.024))
+    g = g_along_trajectory(robot, path, 1.6, traj)
+    np.testing.assert_allclose(
+        g, _manual_probabilities(net, specific_force(robot, q, qd, qdd), 1.6), atol=1e-5
+    )
+    # d_safe is the constraint's bound only: g_θ does not depend on it
+    np.testing.assert_array_equal(g_along_trajectory(robot, path, 1.6, traj, d_safe=0.05), g)
+    with pytest.raises(ModelFileError, match="t_step_s"):
+        g_along_trajectory(robot, path, 1.6, SimpleNamespace(q=q, qd=qd, qdd=qdd, t_step_s=0.016))
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a model")
+    (tmp_path / "broken.json").write_bytes((tmp_path / "m.json").read_bytes())
+    with pytest.raises(ModelFileError, match=r"broken\.pt"):
+        g_along_trajectory(robot, broken, 1.6, traj)

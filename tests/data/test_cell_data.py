@@ -7,12 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from datasynth import DETECTOR, INGEST
 
 from gompst.config import load_params
-from gompst.data.ingest import IngestConfig, ingest_directories, summarise
-from gompst.data.label import LossDetector, detect_all, detection_accuracy
+from gompst.data.ingest import ingest_directories, summarise
+from gompst.data.label import detect_all, detection_accuracy
 from gompst.robot.model import load_robot_from_params
 
 lift = pytest.importorskip("gompst.cell.lift")

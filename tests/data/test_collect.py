@@ -19,7 +19,6 @@ from gompst.data.collect import (
     lift_seed,
     plot_grid,
 )
-from gompst.data.label import LossDetector
 from gompst.data.rawlog import LogFormatError, read_raw_log
 
 

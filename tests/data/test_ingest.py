@@ -17,8 +17,8 @@ from hypothesis import strategies as st
 
 from gompst.config import load_params
 from gompst.data.ingest import (
-    IngestConfig,
     estimate_derivatives,
+    filter_sweep,
     ingest_directories,
     summarise,
     write_interim,
@@ -74,6 +74,68 @@ def test_batch_with_bad_lifts_goes_on(tmp_path: Path, robot):
     samples = pd.read_parquet(out / "samples.parquet")
     assert len(samples) == len(result.samples)
     assert {"t_s", "s_x", "s_y", "s_z", "p_kpa", "qdd_5"} <= set(samples.columns)
+
+
+def test_interim_tables_round_trip_and_the_summary_is_complete(tmp_path: Path, robot):
+    """Every interim table reads back equal to the ingestion result (no index column written),
+    into a directory created with its parents and re-writable in place; the summary file holds
+    the returned summary: counts, rejections by kind, the filter, and per error column its
+    median, max and 95th percentile (numpy's linear percentile)."""
+    root = tmp_path / "raw"
+    for i in range(3):
+        make_log(root, f"lift_{i}", seed=40 + i, t_fail=0.6 if i == 1 else None)
+    (root / "lift_9").mkdir()  # a folder without files: one rejection
+    (root / "lift_8").mkdir()
+    result = ingest_directories([root], robot, CFG)
+    out = tmp_path / "deep" / "interim"
+    for _ in range(2):  # a second write over the first (a re-run) succeeds
+        summary = write_interim(result, out, CFG)
+    for name, frame in (
+        ("samples.parquet", result.samples),
+        ("pressure.parquet", result.pressure),
+        ("lifts.parquet", result.lifts),
+    ):
+        back = pd.read_parquet(out / name)
+        assert list(back.columns) == list(frame.columns), name
+        pd.testing.assert_frame_equal(back, frame.reset_index(drop=True), check_dtype=False)
+    rejected = pd.read_csv(out / "rejected.csv")
+    assert list(rejected.columns) == list(result.rejected.columns)
+    assert sorted(rejected["lift"]) == ["lift_8", "lift_9"]
+    errors = pd.read_csv(out / "filter_error.csv")
+    assert list(errors.columns) == list(result.filter_errors.columns)
+    assert sorted(errors["lift_id"]) == ["lift_0", "lift_1", "lift_2"]
+    assert json.loads((out / "summary.json").read_text()) == summary
+    assert summary["n_accepted"] == 3
+    assert summary["n_rejected"] == 2
+    assert summary["rejected_by_kind"] == {"missing_file": 2}
+    assert summary["filter"] == {
+        "type": "savitzky-golay",
+        "window_samples": CFG.savgol_window,
+        "polyorder": CFG.savgol_polyorder,
+        "diff_source": CFG.diff_source,
+    }
+    fe = summary["filter_error"]
+    columns = [c for c in result.filter_errors.columns if c != "lift_id"]
+    assert set(fe) == {"n_lifts_with_truth"} | {
+        f"{c}_{stat}" for c in columns for stat in ("median", "max", "p95")
+    }
+    assert fe["n_lifts_with_truth"] == 3
+    for c in columns:
+        values = np.sort(result.filter_errors[c].to_numpy())
+        assert fe[f"{c}_median"] == pytest.approx(values[1])
+        assert fe[f"{c}_max"] == pytest.approx(values[2])
+        # linear interpolation at rank 0.95·2 = 1.9 between the 2nd and 3rd values
+        assert fe[f"{c}_p95"] == pytest.approx(values[1] + 0.9 * (values[2] - values[1]))
+
+
+def test_summary_without_truth_has_no_filter_error(tmp_path: Path, robot):
+    make_log(tmp_path / "raw", "lift_0", seed=3)
+    for name in ("truth.json", "truth.npz"):
+        (tmp_path / "raw" / "lift_0" / name).unlink()
+    summary = summarise(ingest_directories([tmp_path / "raw"], robot, CFG), CFG)
+    assert "filter_error" not in summary
+    assert summary["rejected_by_kind"] == {}
+    assert summary["n_accepted"] == 1
 
 
 def test_unexpected_errors_do_not_stop_the_batch(tmp_path: Path, robot, monkeypatch):
@@ -162,6 +224,44 @@ def test_savgol_error_on_smooth_motion(robot, source):
     s_est = specific_force(robot, q, qd_est, qdd_est)
     s_true = specific_force(robot, q, qd, qdd_true)
     assert np.max(np.linalg.norm(s_est - s_true, axis=1)) < 0.05
+
+
+def test_filter_sweep_reports_each_setting_on_the_logs_with_truth(tmp_path: Path, robot):
+    """One entry per Savitzky–Golay setting, each the statistics of that setting's own
+    per-lift errors: the sweep must apply the setting (not the base config's) and aggregate the
+    right columns. A root without truth gives no entry."""
+    for i, t_fail in enumerate((None, 0.5, None, 0.8)):
+        make_log(tmp_path / "raw", f"lift_{i}", seed=20 + i, t_fail=t_fail, a_max=3.0 + i)
+    settings = (("qd", 5, 3), ("q", 9, 3), ("q", 15, 3))
+    out = filter_sweep([tmp_path / "raw"], robot, CFG, settings)
+    assert [(e["diff_source"], e["window"], e["polyorder"]) for e in out] == list(settings)
+    for entry, (source, window, order) in zip(out, settings, strict=True):
+        cfg = dataclasses.replace(
+            CFG, diff_source=source, savgol_window=window, savgol_polyorder=order
+        )
+        err = ingest_directories([tmp_path / "raw"], robot, cfg).filter_errors
+        assert entry == {
+            "diff_source": source,
+            "window": window,
+            "polyorder": order,
+            "lifts": 4,
+            "s_rms_median_m_s2": float(np.median(err["s_rms_m_s2"])),
+            "s_rms_p95_m_s2": float(np.percentile(err["s_rms_m_s2"], 95)),
+            "s_peak_err_median_m_s2": float(np.median(err["s_peak_err_m_s2"])),
+            "s_true_motion_rms_median_m_s2": float(np.median(err["s_true_motion_rms_m_s2"])),
+        }
+        assert entry["s_rms_p95_m_s2"] >= entry["s_rms_median_m_s2"] > 0.0
+    # the settings differ, so do their errors (a sweep that ignored them would repeat one)
+    assert len({e["s_rms_median_m_s2"] for e in out}) == 3
+    # the true motion's size hardly depends on the filter (it is evaluated on the filtered q)
+    true_rms = [e["s_true_motion_rms_median_m_s2"] for e in out]
+    assert max(true_rms) == pytest.approx(min(true_rms), rel=1e-4)
+
+    bare = tmp_path / "no_truth"
+    shutil.copytree(tmp_path / "raw" / "lift_0", bare / "lift_0")
+    for name in ("truth.json", "truth.npz"):
+        (bare / "lift_0" / name).unlink()
+    assert filter_sweep([bare], robot, CFG, settings) == []
 
 
 def test_filter_error_is_measured_against_truth(tmp_path: Path, robot):

@@ -3,24 +3,28 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pandas as pd
 import pytest
-from scipy import stats
 from datasynth import DETECTOR, INGEST, P_ATM_KPA, make_log
+from scipy import stats
 
 from gompst.config import load_params
 from gompst.data import augment as augment_module
 from gompst.data.augment import AugmentConfig, augment
-from gompst.data.ingest import IngestConfig, ingest_directories
+from gompst.data.ingest import ingest_directories
 from gompst.data.label import (
-    LossDetector,
+    LabelSettings,
+    StaticVacuum,
     detection_accuracy,
     label_dataset,
     lift_windows,
     split_lifts,
+    summary_counts,
     window_columns,
+    windows_frame,
 )
 from gompst.robot.model import load_robot_from_params
 
@@ -329,3 +333,238 @@ def test_label_dataset_end_to_end(tmp_path):
     n6 = len(tables[6]["test"])
     n1 = len(tables[1]["test"])
     assert n6 == n1  # same split and windows for every h
+
+
+def test_summary_counts_per_split_label_and_mass():
+    """Counted by hand from a small table: rows, distinct lifts, labels, augmented rows, and per
+    mass (keys as printed by ``%g``) its labels and lifts."""
+    train = pd.DataFrame(
+        {
+            "lift_id": ["a", "a", "a", "b", "c", "c"],
+            "label": [0, 0, 1, 0, 1, 1],
+            "augmented": [False, True, False, False, True, True],
+            "mass_kg": [1.3, 1.3, 1.3, 1.3, 2.2, 2.2],
+        }
+    )
+    test = pd.DataFrame({"lift_id": ["d"], "label": [1], "augmented": [False], "mass_kg": [1.75]})
+    out = summary_counts({"train": train, "test": test})
+    assert out == {
+        "train": {
+            "rows": 6,
+            "lifts": 3,
+            "label_0": 3,
+            "label_1": 3,
+            "augmented": 3,
+            "per_mass": {
+                "1.3": {"label_0": 3, "label_1": 1, "lifts": 2},
+                "2.2": {"label_0": 0, "label_1": 2, "lifts": 1},
+            },
+        },
+        "test": {
+            "rows": 1,
+            "lifts": 1,
+            "label_0": 0,
+            "label_1": 1,
+            "augmented": 0,
+            "per_mass": {"1.75": {"label_0": 0, "label_1": 1, "lifts": 1}},
+        },
+    }
+    # plain ints (JSON), not numpy scalars
+    assert all(type(v) is int for v in out["train"]["per_mass"]["1.3"].values())
+    assert type(out["train"]["augmented"]) is int
+
+
+def test_static_vacuum_from_detections_excludes_no_grasp_and_non_finite():
+    vac = np.arange(1.0, 21.0)  # 20 grasped lifts, V0 = 1..20 kPa
+    table = pd.DataFrame(
+        {
+            "vacuum_kpa": [*vac, 99.0, np.nan, 500.0],
+            "status": ["held"] * 10 + ["failed"] * 10 + ["no_grasp", "held", "no_grasp"],
+        }
+    )
+    v = StaticVacuum.from_detections(table)
+    assert v.n_lifts == 20
+    assert v.median_kpa == pytest.approx(10.5)
+    # numpy's default (linear) percentile of 1..20: rank 0.05·19 = 0.95 → 1.95, 0.95·19 → 19.05
+    assert v.p5_kpa == pytest.approx(1.95)
+    assert v.p95_kpa == pytest.approx(19.05)
+    assert v.to_json() == {"median_kpa": 10.5, "p5_kpa": 1.95, "p95_kpa": 19.05, "n_lifts": 20}
+    thirds = StaticVacuum(median_kpa=1 / 3, p5_kpa=2 / 3, p95_kpa=10 / 3, n_lifts=4).to_json()
+    assert thirds == {"median_kpa": 0.333, "p5_kpa": 0.667, "p95_kpa": 3.333, "n_lifts": 4}
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        (pd.DataFrame({"status": ["held"]}), "lifts.csv: column 'vacuum_kpa' is missing"),
+        (pd.DataFrame({"vacuum_kpa": [70.0]}), "lifts.csv: column 'status' is missing"),
+        (
+            pd.DataFrame({"vacuum_kpa": [70.0, np.nan], "status": ["no_grasp", "held"]}),
+            "lifts.csv: no grasped lift with a finite 'vacuum_kpa'",
+        ),
+    ],
+)
+def test_static_vacuum_names_the_source_and_what_is_wrong(table, message):
+    with pytest.raises(ValueError, match=f"^{message}$"):
+        StaticVacuum.from_detections(table, "lifts.csv")
+
+
+def _label_settings(**override):
+    values = {
+        "t_step_s": 0.024,
+        "h_values": (1, 6),
+        "train_fraction": 0.8,
+        "seed": 1,
+        "epsilon": 0.1,
+        "augment_failure": 2,
+        "augment_success": 1,
+        "symmetry": "none",
+        "detector": DET,
+    }
+    return LabelSettings(**{**values, **override})
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ({"h_values": ()}, "'h_values' must be positive history lengths, got ()"),
+        ({"h_values": (0, 6)}, "'h_values' must be positive history lengths, got (0, 6)"),
+        ({"train_fraction": 0.0}, "'train_fraction' must be in (0, 1), got 0.0"),
+        ({"train_fraction": 1.0}, "'train_fraction' must be in (0, 1), got 1.0"),
+        ({"epsilon": -0.1}, "epsilon"),
+    ],
+)
+def test_label_settings_validation_names_field_and_value(override, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        _label_settings(**override)
+
+
+def test_label_settings_accept_the_edges_and_build_the_augmentation():
+    s = _label_settings(h_values=(1,), train_fraction=0.01)
+    assert s.augment == AugmentConfig(0.1, 2, 1, "none")
+    _label_settings(train_fraction=0.99)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ({"onset_fraction": 0.0}, "'onset_fraction' must be in (0, 1), got 0.0"),
+        ({"onset_fraction": 1.0}, "'onset_fraction' must be in (0, 1), got 1.0"),
+        ({"lost_fraction": 0.0}, "'lost_fraction' must be in (0, 1), got 0.0"),
+        ({"lost_fraction": 1.5}, "'lost_fraction' must be in (0, 1), got 1.5"),
+        ({"median_samples": 4}, "'median_samples' must be odd, got 4"),
+        ({"median_samples": 0}, "'median_samples' must be odd, got 0"),
+        ({"median_samples": -1}, "'median_samples' must be odd, got -1"),
+        ({"baseline_s": 0.0}, "'baseline_s' and 'k_sigma' must be > 0, 'confirm_s' >= 0"),
+        ({"k_sigma": 0.0}, "'baseline_s' and 'k_sigma' must be > 0, 'confirm_s' >= 0"),
+        ({"confirm_s": -0.01}, "'baseline_s' and 'k_sigma' must be > 0, 'confirm_s' >= 0"),
+    ],
+)
+def test_detector_validation_names_field_and_value(override, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        dataclasses.replace(DET, **override)
+
+
+def test_detector_accepts_the_edges_of_its_ranges():
+    edge = dataclasses.replace(
+        DET, median_samples=1, confirm_s=0.0, onset_fraction=0.999, lost_fraction=0.001
+    )
+    assert edge.median_samples == 1
+    dataclasses.replace(DET, baseline_s=1e-3, k_sigma=1e-3, onset_fraction=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ({"savgol_window": 4}, "'savgol_window' must be odd and ≥ 3, got 4"),
+        ({"savgol_window": 1}, "'savgol_window' must be odd and ≥ 3, got 1"),
+        ({"diff_source": "qdd"}, "'diff_source' must be 'q' or 'qd', got 'qdd'"),
+        (
+            {"diff_source": "q", "savgol_window": 7, "savgol_polyorder": 1},
+            "'savgol_polyorder' must be in [2, 6] for diff_source='q', got 1",
+        ),
+        (
+            {"diff_source": "qd", "savgol_window": 7, "savgol_polyorder": 0},
+            "'savgol_polyorder' must be in [1, 6] for diff_source='qd', got 0",
+        ),
+        (
+            {"diff_source": "qd", "savgol_window": 7, "savgol_polyorder": 7},
+            "'savgol_polyorder' must be in [1, 6] for diff_source='qd', got 7",
+        ),
+        ({"joint_rate_hz": 0.0}, "'joint_rate_hz' and 'pressure_rate_hz' must be > 0"),
+        ({"pressure_rate_hz": -1.0}, "'joint_rate_hz' and 'pressure_rate_hz' must be > 0"),
+        ({"joint_max_gap_s": 0.0}, "'joint_max_gap_s' must be in (0, 10] s, got 0.0"),
+        ({"pressure_max_gap_s": 10.5}, "'pressure_max_gap_s' must be in (0, 10] s, got 10.5"),
+        ({"coverage_tol_s": float("nan")}, "'coverage_tol_s' must be in (0, 10] s, got nan"),
+    ],
+)
+def test_ingest_config_validation_names_field_and_value(override, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        dataclasses.replace(INGEST, **override)
+
+
+def test_ingest_config_accepts_the_edges_of_its_ranges():
+    dataclasses.replace(INGEST, diff_source="q", savgol_window=3, savgol_polyorder=2)
+    dataclasses.replace(INGEST, diff_source="qd", savgol_window=3, savgol_polyorder=1)
+    dataclasses.replace(INGEST, diff_source="qd", savgol_window=5, savgol_polyorder=4)
+    dataclasses.replace(INGEST, joint_max_gap_s=10.0, pressure_max_gap_s=1e-6, coverage_tol_s=10.0)
+
+
+def _linear_samples(lift_id: str, slope: float, t_end: float) -> pd.DataFrame:
+    """Interim samples at 8 ms with s = (slope·t, −slope·t, −9.81 + t): easy to interpolate by
+    hand."""
+    t = np.arange(-0.04, t_end + 1e-9, 0.008)
+    return pd.DataFrame(
+        {"lift_id": lift_id, "t_s": t, "s_x": slope * t, "s_y": -slope * t, "s_z": -9.81 + t}
+    )
+
+
+def test_windows_frame_assembles_every_usable_lift_in_table_order():
+    """Lifts in the table's order (not sorted), ``no_grasp`` skipped, a loss before the motion
+    start giving no rows; each row's window is the hand-interpolated linear signal, oldest
+    first, padded with s_0; a fresh 0..n−1 index."""
+    samples = pd.concat(
+        [
+            _linear_samples("z_held", 1.0, 0.05),
+            _linear_samples("a_failed", 2.0, 0.20),
+            _linear_samples("m_none", 3.0, 0.10),
+            _linear_samples("b_early", 4.0, 0.10),
+            _linear_samples("c_one", 5.0, 0.10),
+        ]
+    )
+    lifts = pd.DataFrame(
+        {
+            "lift_id": ["z_held", "a_failed", "m_none", "b_early", "c_one"],
+            "mass_kg": [1.3, 2.2, 1.5, 1.7, 1.9],
+            "status": ["held", "failed", "no_grasp", "failed", "failed"],
+            "t_loss_s": [np.nan, 0.05, np.nan, -0.01, 0.01],
+        }
+    )
+    h, step = 2, 0.024
+    frame = windows_frame(samples, lifts, h, step)
+    assert list(frame.columns) == [*window_columns(h), "mass_kg", "label", "lift_id", "t_end_s"]
+    assert frame.index.tolist() == list(range(len(frame)))
+    # held: ends 0, 0.024, 0.048 (log to 0.05); failed at 0.05: ends 0, 0.024, 0.048, label 1
+    # last; failed at 0.01: one window, ending at 0, labelled 1
+    assert frame["lift_id"].tolist() == ["z_held"] * 3 + ["a_failed"] * 3 + ["c_one"]
+    assert frame["mass_kg"].tolist() == [1.3] * 3 + [2.2] * 3 + [1.9]
+    assert frame["label"].tolist() == [0, 0, 0, 0, 0, 1, 1]
+    np.testing.assert_allclose(frame["t_end_s"], [0.0, 0.024, 0.048] * 2 + [0.0], atol=1e-12)
+    for slope, rows in ((1.0, frame.iloc[:3]), (2.0, frame.iloc[3:6])):
+        for t_end, (_, row) in zip((0.0, 0.024, 0.048), rows.iterrows(), strict=True):
+            for j, t in enumerate((max(t_end - step, 0.0), t_end)):
+                assert row[f"s{j}_x"] == pytest.approx(slope * t, abs=1e-12)
+                assert row[f"s{j}_y"] == pytest.approx(-slope * t, abs=1e-12)
+                assert row[f"s{j}_z"] == pytest.approx(-9.81 + t, abs=1e-12)
+    assert frame.iloc[6][window_columns(h)].tolist() == pytest.approx([0.0, 0.0, -9.81] * 2)
+
+
+def test_windows_frame_without_usable_lifts_has_the_columns_and_no_rows():
+    samples = _linear_samples("x", 1.0, 0.05)
+    lifts = pd.DataFrame(
+        {"lift_id": ["x"], "mass_kg": [1.5], "status": ["no_grasp"], "t_loss_s": [np.nan]}
+    )
+    for table in (lifts, lifts.assign(status="failed", t_loss_s=-0.02)):
+        frame = windows_frame(samples, table, 3, 0.024)
+        assert frame.empty
+        assert list(frame.columns) == [*window_columns(3), "mass_kg", "label", "lift_id", "t_end_s"]

@@ -174,7 +174,9 @@ def test_a_robot_that_never_moves_is_not_a_held_lift(log_dir):
     for r in rows:
         for i in range(6):
             noise = rng.normal(0.0, 1e-4)  # encoder noise only
-            r[header.index(f"actual_q_{i}")] = repr(float(first[header.index(f"actual_q_{i}")]) + noise)
+            r[header.index(f"actual_q_{i}")] = repr(
+                float(first[header.index(f"actual_q_{i}")]) + noise
+            )
             r[header.index(f"actual_qd_{i}")] = repr(float(rng.normal(0.0, 1e-3)))
     _write_rows(log_dir / JOINTS_FILE, header, rows)
     err = _rejected(log_dir)

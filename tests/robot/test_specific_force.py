@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from gompst.robot.specific_force import specific_force, specific_force_jacobian
@@ -130,3 +131,48 @@ def test_non_finite_raises(robot):
     q[1, 3] = np.nan
     with pytest.raises(ValueError, match="'q'"):
         specific_force(robot, q, np.zeros((2, 6)), np.zeros((2, 6)))
+
+
+@pytest.mark.parametrize("function", [specific_force, specific_force_jacobian])
+@pytest.mark.parametrize("bad", [0, 1, 2])
+def test_errors_name_the_offending_argument(robot, function, bad):
+    """The message names which of q, qd, qdd is wrong and what was expected, for a wrong width
+    and for a non-finite entry: a caller with three arrays of the same shape must not have to
+    guess."""
+    names = ("q", "qd", "qdd")
+    wide = [np.zeros((4, 6)) for _ in names]
+    wide[bad] = np.zeros((4, 7))
+    with pytest.raises(ValueError, match=rf"^specific force: '{names[bad]}' must have shape") as e:
+        function(robot, *wide)
+    assert "(N, 6) or (6,), got (4, 7)" in str(e.value)
+    flat = [np.zeros(6) for _ in names]
+    flat[bad] = np.zeros((2, 3, 6))
+    with pytest.raises(ValueError, match=rf"'{names[bad]}' must have shape .* got \(2, 3, 6\)"):
+        function(robot, *flat)
+    finite = [np.zeros((4, 6)) for _ in names]
+    finite[bad][2, 1] = np.inf
+    with pytest.raises(ValueError, match=rf"^specific force: '{names[bad]}' contains non-finite"):
+        function(robot, *finite)
+
+
+@pytest.mark.parametrize("function", [specific_force, specific_force_jacobian])
+def test_mixed_shapes_are_reported_together(robot, function):
+    with pytest.raises(ValueError, match=r"same shape, got \[\(5, 6\), \(5, 6\), \(4, 6\)\]"):
+        function(robot, np.zeros((5, 6)), np.zeros((5, 6)), np.zeros((4, 6)))
+    with pytest.raises(ValueError, match=r"same shape, got \[\(1, 6\), \(1, 6\), \(1, 6\)\]"):
+        function(robot, np.zeros(6), np.zeros((1, 6)), np.zeros((1, 6)))
+
+
+def test_a_given_data_object_is_the_one_used(robot):
+    """``data`` is the caller's per-run scratch (pinocchio's model/data split): the functions
+    must compute in it, not in a fresh one, so a caller reusing one Data sees its kinematics
+    updated to the last waypoint."""
+    rng = np.random.default_rng(11)
+    q, qd, qdd = _random_states(rng, 3)
+    for function in (specific_force, specific_force_jacobian):
+        data = robot.new_data()
+        function(robot, q, qd, qdd, data=data)
+        fresh = robot.new_data()
+        pin.forwardKinematics(robot.model, fresh, q[-1], qd[-1], qdd[-1])
+        np.testing.assert_allclose(data.oMi[6].translation, fresh.oMi[6].translation)
+        np.testing.assert_allclose(data.v[6].vector, fresh.v[6].vector)
