@@ -306,11 +306,44 @@ def test_label_dataset_end_to_end(tmp_path):
         truth[f"lift_{i:02d}"] = t_fail
     ing = ingest_directories([root], robot, INGEST)
     lifts = ing.lifts
+    # lift_19 never had a grasp: its sensor reads atmosphere throughout
+    pressure = ing.pressure.copy()
+    pressure.loc[pressure["lift_id"] == "lift_19", "p_kpa"] = P_ATM_KPA - 0.2
     cfg = AugmentConfig(epsilon=0.05, augment_failure=30, augment_success=4, symmetry="none")
     det, tables = label_dataset(
-        ing.samples, ing.pressure, lifts, [1, 6], 0.024, DET, 0.8, cfg, np.random.default_rng(3)
+        ing.samples, pressure, lifts, [6, 1, 6], 0.024, DET, 0.8, cfg, np.random.default_rng(3)
     )
-    assert set(tables) == {1, 6}
+    assert list(tables) == [1, 6]
+    # one detection row per lift, in the lifts' order, with the detector's own outcome
+    assert det["lift_id"].tolist() == lifts["lift_id"].tolist()
+    for row in det.itertuples(index=False):
+        g = pressure[pressure["lift_id"] == row.lift_id]
+        d = DET.detect(g["t_s"].to_numpy(), g["p_kpa"].to_numpy())
+        assert (row.status, row.failed) == (d.status, d.failed)
+        np.testing.assert_allclose(
+            [row.t_loss_s, row.p_hold_kpa, row.noise_kpa, row.vacuum_kpa, row.p_end_kpa],
+            [d.t_loss_s, d.p_hold_kpa, d.noise_kpa, d.vacuum_kpa, d.p_end_kpa],
+        )
+    split = dict(zip(det["lift_id"], det["split"], strict=True))
+    assert split.pop("lift_19") == "none"
+    assert set(split.values()) == {"train", "test"}
+    assert sum(v == "test" for v in split.values()) == 4  # 20 % of 19, stratified
+    for h, splits in tables.items():
+        train, test = splits["train"], splits["test"]
+        assert set(train["lift_id"]) == {k for k, v in split.items() if v == "train"}
+        assert set(test["lift_id"]) == {k for k, v in split.items() if v == "test"}
+        assert "split" not in train.columns
+        assert "split" not in test.columns
+        assert test.index.tolist() == list(range(len(test)))
+        assert test["augmented"].dtype == bool
+        # the original windows are windows_frame's, one set per lift; a failure window appears
+        # 30 times in all (29 copies), a held one 4 times (3 copies)
+        frame = windows_frame(ing.samples, det, h, 0.024)
+        original = train[~train["augmented"]]
+        assert len(original) == int(frame["lift_id"].map(split).eq("train").sum())
+        n_fail, n_hold = (original["label"] == 1).sum(), (original["label"] == 0).sum()
+        assert n_fail > 0
+        assert train["augmented"].sum() == 29 * n_fail + 3 * n_hold
     acc = detection_accuracy(det, PERIOD, 0.024)
     assert acc["held_labelled_failed"] == 0
     assert acc["failures_missed"] == 0
@@ -568,3 +601,89 @@ def test_windows_frame_without_usable_lifts_has_the_columns_and_no_rows():
         frame = windows_frame(samples, table, 3, 0.024)
         assert frame.empty
         assert list(frame.columns) == [*window_columns(3), "mass_kg", "label", "lift_id", "t_end_s"]
+
+
+def _truth_table() -> pd.DataFrame:
+    """Six lifts with truth and one without: 4 true failures (one missed, one detected), a held
+    lift labelled failed, a correctly held one; errors vs separation +0.005, −0.020, +0.100 s."""
+    nan = np.nan
+    return pd.DataFrame(
+        {
+            "lift_id": list("abcdefg"),
+            "truth_failed": [True, True, True, True, False, False, None],
+            "failed": [True, True, True, False, True, False, True],
+            "t_loss_s": [0.505, 0.480, 0.700, nan, 0.300, nan, 0.4],
+            "truth_t_fail_s": [0.500, 0.500, 0.600, 0.550, nan, nan, nan],
+            "truth_t_vent_s": [0.510, 0.470, 0.690, 0.560, nan, nan, nan],
+        }
+    )
+
+
+def test_detection_accuracy_counts_and_timing_by_hand():
+    acc = detection_accuracy(_truth_table(), pressure_period_s=0.006, t_step_s=0.024)
+    sep, vent = acc.pop("vs_separation"), acc.pop("vs_venting")
+    assert acc == {
+        "n_lifts_with_truth": 6,
+        "n_true_failures": 4,
+        "n_true_held": 2,
+        "held_labelled_failed": 1,
+        "failures_missed": 1,
+        "pressure_period_s": 0.006,
+        "joint_period_s": 0.008,
+        "t_step_s": 0.024,
+    }
+    # errors vs separation: +0.005, −0.020, +0.100; fractions over the 4 true failures
+    assert sep["within_2_pressure_periods"] == pytest.approx(1 / 4)  # |e| ≤ 0.012
+    assert sep["within_2_joint_periods"] == pytest.approx(1 / 4)  # ≤ 0.016
+    assert sep["within_2_t_step"] == pytest.approx(2 / 4)  # ≤ 0.048
+    assert sep["error_median_s"] == pytest.approx(0.005)
+    assert sep["error_min_s"] == pytest.approx(-0.020)
+    assert sep["error_max_s"] == pytest.approx(0.100)
+    # |e| sorted 0.005, 0.020, 0.100: the 95th percentile at rank 1.9
+    assert sep["error_abs_p95_s"] == pytest.approx(0.020 + 0.9 * 0.080)
+    # vs venting: −0.005, +0.010, +0.010
+    assert vent["within_2_pressure_periods"] == pytest.approx(3 / 4)
+    assert vent["error_median_s"] == pytest.approx(0.010)
+    assert vent["error_min_s"] == pytest.approx(-0.005)
+    assert vent["error_max_s"] == pytest.approx(0.010)
+
+
+def test_detection_accuracy_tolerance_is_inclusive_and_scales_with_the_periods():
+    table = pd.DataFrame(
+        {
+            "truth_failed": [True, True],
+            "failed": [True, True],
+            "t_loss_s": [0.512, 0.5161],  # exactly 2 pressure periods late; just past 2 joint
+            "truth_t_fail_s": [0.5, 0.5],
+        }
+    )
+    acc = detection_accuracy(table, pressure_period_s=0.006, t_step_s=0.01, joint_period_s=0.008)
+    assert acc["vs_separation"]["within_2_pressure_periods"] == 0.5
+    assert acc["vs_separation"]["within_2_joint_periods"] == 0.5
+    assert acc["vs_separation"]["within_2_t_step"] == 1.0
+    assert "vs_venting" not in acc
+    assert acc["joint_period_s"] == 0.008
+
+
+def test_detection_accuracy_without_truth_or_failures():
+    table = _truth_table()
+    assert detection_accuracy(table.drop(columns="truth_failed"), 0.006, 0.024) is None
+    assert detection_accuracy(table.assign(truth_failed=None), 0.006, 0.024) is None
+    held = pd.DataFrame(
+        {
+            "truth_failed": [False],
+            "failed": [False],
+            "t_loss_s": [np.nan],
+            "truth_t_fail_s": [np.nan],
+        }
+    )
+    acc = detection_accuracy(held, 0.006, 0.024)
+    # no failure: the fractions are undefined (None), no error statistics
+    assert acc["vs_separation"] == {
+        "within_2_pressure_periods": None,
+        "within_2_joint_periods": None,
+        "within_2_t_step": None,
+    }
+    assert acc["n_true_failures"] == 0
+    table_no_vent = _truth_table().assign(truth_t_vent_s=np.nan)
+    assert "vs_venting" not in detection_accuracy(table_no_vent, 0.006, 0.024)
