@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import math
 
 import numpy as np
@@ -311,3 +313,115 @@ def test_load_angle_of_integer_small_and_zero_loads():
     theta, grad = load_angle(np.zeros((1, 3)))
     assert 0.0 <= theta[0] <= math.pi
     assert grad.tolist() == [[0.0, 0.0, 0.0]]
+
+
+def _boundary_oracle(sheet, mass, theta_deg, a_values, azimuths_deg):
+    """Boundary, capped flag and mode per θ by walking the grid point by point: the largest
+    ‖s‖ before the first load that fails at any azimuth, the mode of the first azimuth (in the
+    given order) that fails there (force imbalance over moment imbalance over sliding)."""
+    boundary, capped, modes = [], [], []
+    for th in np.radians(theta_deg):
+        last_held, mode = 0.0, "none"
+        for a in a_values:
+            failing = None
+            for psi in np.radians(azimuths_deg):
+                s = load_vectors(np.array(th), np.array(a), float(psi))
+                sol = solve_quasi_static(sheet, mass, s)
+                if not bool(sol.held):
+                    if bool(sol.force_imbalance):
+                        failing = "force_imbalance"
+                    elif bool(sol.moment_imbalance) and not bool(sol.sliding):
+                        failing = "moment_imbalance"
+                    else:
+                        failing = "sliding"
+                    break
+            if failing is not None:
+                mode = failing
+                break
+            last_held = float(a)
+        boundary.append(last_held)
+        capped.append(mode == "none")
+        modes.append(mode)
+    return np.array(boundary), np.array(capped), tuple(modes)
+
+
+@pytest.mark.parametrize(
+    ("mass", "vacuum", "density"),
+    [(1.5, None, None), (2.2, 20.0, None), (2.0, 0.05, None), (2.0, None, 2000.0)],
+)
+def test_fit_multimodal_extracts_the_grid_boundary_point_by_point(sheet, mass, vacuum, density):
+    """A coarse grid, walked by hand: boundary, capped rows (no failure up to the grid's top),
+    modes, the grid itself and the polynomial (numpy's polyfit, highest power first). With a
+    vacuum of 0.05 kPa the first grid load already fails (boundary 0); the tall block fails by
+    moment imbalance."""
+    sheet = sheet if vacuum is None else sheet.with_vacuum(vacuum)
+    if density is not None:  # a tall block (a fifth of steel's density): it tips over
+        sheet = dataclasses.replace(sheet, density_kg_m3=density)
+    kwargs = {"theta_max_deg": 150.0, "n_theta": 6, "a_grid_max": 40.0, "a_grid_step": 4.0}
+    fit = fit_multimodal(sheet, mass, azimuths_deg=(0.0, 45.0), order=3, **kwargs)
+    theta_deg = np.linspace(0.0, 150.0, 6)
+    a_values = np.arange(1, 11) * 4.0
+    boundary, capped, modes = _boundary_oracle(sheet, mass, theta_deg, a_values, (0.0, 45.0))
+    np.testing.assert_allclose(fit.a_grid, a_values)
+    np.testing.assert_allclose(fit.theta_rad, np.radians(theta_deg))
+    assert fit.theta_max_rad == pytest.approx(math.radians(150.0))
+    np.testing.assert_array_equal(fit.boundary, boundary)
+    np.testing.assert_array_equal(fit.capped, capped)
+    assert fit.capped.dtype == bool
+    assert fit.mode == modes
+    assert fit.held_grid.shape == (6, 10)
+    # the held grid is the boundary's: held below it, failed at the first load above
+    for k in range(6):
+        n_held = round(float(boundary[k]) / 4.0)
+        assert fit.held_grid[k, :n_held].all()
+        if not capped[k]:
+            assert not fit.held_grid[k, n_held]
+    np.testing.assert_allclose(
+        fit.coeffs, np.polyfit(np.radians(theta_deg), boundary, 3)[::-1], atol=1e-8
+    )
+    assert fit.mass_kg == mass
+    n_cups = sheet.cup_xy_m.shape[0]
+    assert fit.a_fail_unimodal == pytest.approx(
+        n_cups * sheet.vacuum_kpa_gauge * 1e3 * sheet.cup_area_m2 / mass
+    )
+    if vacuum == 0.05:
+        assert boundary[0] == 0.0
+    else:
+        assert len(set(modes)) >= 2, "the grid must see more than one failure mode"
+    if density is not None:
+        assert "moment_imbalance" in modes
+
+
+def test_fit_multimodal_defaults_and_arguments(sheet):
+    defaults = {
+        k: p.default
+        for k, p in inspect.signature(fit_multimodal).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+    # the documented grid of the analytic stage (docs/planner.md, conf/analytic): 1° in θ up
+    # to 120°, 0.05 m/s² in ‖s‖ up to 150 m/s², 4 azimuths, a quartic
+    assert defaults == {
+        "theta_max_deg": 120.0,
+        "n_theta": 121,
+        "a_grid_max": 150.0,
+        "a_grid_step": 0.05,
+        "azimuths_deg": (0.0, 15.0, 30.0, 45.0),
+        "order": 4,
+    }
+    message = "fit_multimodal: need 0 < theta_max_deg <= 180, n_theta > order"
+    for bad in (
+        {"theta_max_deg": 0.0},
+        {"theta_max_deg": 180.5},
+        {"n_theta": 4, "order": 4},
+        {"a_grid_step": 0.0},
+        {"a_grid_step": -1.0},
+    ):
+        with pytest.raises(ValueError, match=f"^{message}$"):
+            fit_multimodal(sheet, 1.5, **{"a_grid_max": 10.0, "a_grid_step": 5.0, **bad})
+    edge = fit_multimodal(
+        sheet, 1.5, theta_max_deg=180.0, n_theta=3, order=2, a_grid_max=10.0, a_grid_step=5.0
+    )
+    assert edge.theta_max_rad == pytest.approx(math.pi)
+    assert fit_multimodal(
+        sheet, 1.5, theta_max_deg=0.5, n_theta=2, order=1, a_grid_max=5.0, a_grid_step=5.0
+    ).coeffs.shape == (2,)

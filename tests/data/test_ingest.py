@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import shutil
 import tempfile
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -17,10 +19,13 @@ from hypothesis import strategies as st
 
 from gompst.config import load_params
 from gompst.data.ingest import (
+    _filter_error,
+    _interp_columns,
     estimate_derivatives,
     filter_sweep,
     ingest_directories,
     summarise,
+    uniform_time_base,
     write_interim,
 )
 from gompst.data.rawlog import JOINT_COLUMNS, JOINTS_FILE, META_FILE, PRESSURE_FILE
@@ -419,3 +424,120 @@ def test_corrupted_logs_are_never_accepted(template: Path, robot, kind, data):
         assert "lift_bad" in reason, reason
         assert result.rejected["kind"].item() != "unexpected_error", reason  # a clear message
         assert result.rejected["file"].item() in (META_FILE, JOINTS_FILE, PRESSURE_FILE, "lift_bad")
+
+
+# ------------------------------------------------------- the truth comparison, piece by piece
+
+
+def test_uniform_time_base_spans_the_samples_at_their_median_period():
+    t = np.array([0.0, 0.008, 0.0161, 0.024, 0.032, 0.0401])
+    grid, dt = uniform_time_base(t)
+    assert dt == pytest.approx(0.008)
+    np.testing.assert_allclose(grid, 0.008 * np.arange(6))  # up to 0.040 ≤ t[-1], not beyond
+    grid, dt = uniform_time_base(np.array([1.0, 1.5, 2.0, 2.4999]))
+    assert dt == pytest.approx(0.5)
+    np.testing.assert_allclose(grid, [1.0, 1.5, 2.0])  # 2.5 would lie after the last sample
+
+
+def test_interp_columns_copies_only_identical_grids():
+    t = np.linspace(0.0, 1.0, 11)
+    values = np.column_stack([1000.0 * t, -t])
+    same = _interp_columns(t.copy(), t, values)
+    np.testing.assert_array_equal(same, values)
+    assert not np.shares_memory(same, values)
+    shifted = t + 1e-7  # within a relative 1e-5 of t, but not the same grid
+    moved = _interp_columns(shifted, t, values)
+    np.testing.assert_allclose(moved[:-1, 0], 1000.0 * shifted[:-1], rtol=0, atol=1e-9)
+    assert moved[-1, 0] == 1000.0  # np.interp holds the end value
+
+
+def _truth_raw(**arrays):
+    return SimpleNamespace(truth_arrays=arrays)
+
+
+@pytest.fixture(scope="module")
+def estimates(robot):
+    """A uniform grid, its joint states with random estimation errors, and their s."""
+    rng = np.random.default_rng(31)
+    t = np.arange(0.0, 0.4, 0.008)
+    q, qd, qdd_true = joint_motion(t, duration=0.4)
+    qdd = qdd_true + rng.normal(0.0, 0.05, qdd_true.shape)
+    s = specific_force(robot, q, qd, qdd)
+    return t, q, qd, qdd, qdd_true, s
+
+
+def test_filter_error_against_true_accelerations_by_hand(robot, estimates):
+    t, q, qd, qdd, _, s = estimates
+    # truth on its own, finer grid that covers t[5:40] only
+    t_true = np.linspace(t[5], t[39], 200)
+    _, _, qdd_on_true = joint_motion(t_true, duration=0.4)
+    out = _filter_error(_truth_raw(timestamp=t_true, qdd=qdd_on_true), t, q, qd, qdd, s, robot)
+    inside = slice(5, 40)
+    qdd_ref = np.column_stack([np.interp(t[inside], t_true, qdd_on_true[:, j]) for j in range(6)])
+    s_ref = specific_force(robot, q[inside], qd[inside], qdd_ref)
+    assert set(out) == {
+        "qdd_rms_rad_s2",
+        "qdd_true_rms_rad_s2",
+        "s_rms_m_s2",
+        "s_true_motion_rms_m_s2",
+        "s_peak_err_m_s2",
+    }
+    rms = lambda x: math.sqrt(np.mean(np.sum(x**2, axis=1)))  # noqa: E731
+    assert out["qdd_rms_rad_s2"] == pytest.approx(rms(qdd[inside] - qdd_ref))
+    assert out["qdd_true_rms_rad_s2"] == pytest.approx(rms(qdd_ref))
+    assert out["s_rms_m_s2"] == pytest.approx(rms(s[inside] - s_ref))
+    assert out["s_true_motion_rms_m_s2"] == pytest.approx(rms(s_ref - s_ref[0]))
+    assert out["s_peak_err_m_s2"] == pytest.approx(
+        np.max(np.linalg.norm(s[inside] - s_ref, axis=1))
+    )
+
+
+def test_filter_error_prefers_a_logged_true_specific_force(robot, estimates):
+    t, q, qd, qdd, qdd_true, s = estimates
+    s_true = s + 0.25  # any logged truth: it is used as given
+    out = _filter_error(
+        _truth_raw(timestamp=t, qdd=qdd_true, specific_force=s_true), t, q, qd, qdd, s, robot
+    )
+    assert out["s_rms_m_s2"] == pytest.approx(math.sqrt(3 * 0.25**2))
+    assert out["s_peak_err_m_s2"] == pytest.approx(math.sqrt(3) * 0.25)
+    # the logged s alone (no qdd) still gives the s errors, not the qdd ones
+    only_s = _filter_error(_truth_raw(timestamp=t, specific_force=s_true), t, q, qd, qdd, s, robot)
+    assert set(only_s) == {"s_rms_m_s2", "s_true_motion_rms_m_s2", "s_peak_err_m_s2"}
+    # a truth array of the wrong shape is ignored, not broadcast
+    bad_qdd = _filter_error(
+        _truth_raw(timestamp=t, qdd=qdd_true[:, :5], specific_force=s_true[:-1]),
+        t,
+        q,
+        qd,
+        qdd,
+        s,
+        robot,
+    )
+    assert bad_qdd is None
+
+
+@pytest.mark.parametrize(
+    "arrays",
+    [
+        {},
+        {"qdd": np.zeros((10, 6))},
+        {"timestamp": np.zeros((10, 2)), "qdd": np.zeros((10, 6))},
+        {"timestamp": np.array([0.1]), "qdd": np.zeros((1, 6))},
+        {"timestamp": np.array([0.0, 0.1, 0.1, 0.2]), "qdd": np.zeros((4, 6))},
+        {"timestamp": np.array([0.0, 0.2, 0.1]), "qdd": np.zeros((3, 6))},
+        # overlaps the grid at one point only
+        {"timestamp": np.array([0.39, 0.5]), "qdd": np.zeros((2, 6))},
+    ],
+)
+def test_filter_error_without_usable_truth_is_none(robot, estimates, arrays):
+    t, q, qd, qdd, _, s = estimates
+    assert _filter_error(_truth_raw(**arrays), t, q, qd, qdd, s, robot) is None
+    assert _filter_error(SimpleNamespace(truth_arrays=None), t, q, qd, qdd, s, robot) is None
+
+
+def test_filter_error_on_a_two_point_overlap(robot, estimates):
+    t, q, qd, qdd, _, s = estimates
+    t_true = np.array([t[3] - 1e-4, t[4] + 1e-4])
+    out = _filter_error(_truth_raw(timestamp=t_true, qdd=np.zeros((2, 6))), t, q, qd, qdd, s, robot)
+    assert out["qdd_true_rms_rad_s2"] == 0.0
+    assert out["qdd_rms_rad_s2"] == pytest.approx(math.sqrt(np.mean(np.sum(qdd[3:5] ** 2, axis=1))))
