@@ -55,6 +55,7 @@ def _worst_probability(robot, res, shear_probability):
     return float(shear_probability(s[idx], SHEAR).max())
 
 
+@pytest.mark.not_per_mutant
 def test_backtracking_saves_qp_solves_without_slowing_the_motion(
     robot, planner_settings, qp_cache, shear_path, shear_probability
 ):
@@ -69,6 +70,7 @@ def test_backtracking_saves_qp_solves_without_slowing_the_motion(
     assert solves[0] < solves[1], solves
 
 
+@pytest.mark.not_per_mutant
 def test_group_margin_is_per_constraint_and_keeps_the_bound(
     robot, planner_settings, qp_cache, shear_path, shear_probability
 ):
@@ -93,6 +95,7 @@ def test_sqp_settings_reject_bad_step_rules(planner_settings, change, message):
         dataclasses.replace(planner_settings.sqp, **change)
 
 
+@pytest.mark.not_per_mutant
 def test_lazy_trial_points_change_no_decision_and_save_evaluations(
     robot, planner_settings, shear_path, monkeypatch
 ):
@@ -121,6 +124,7 @@ def test_lazy_trial_points_change_no_decision_and_save_evaluations(
     assert n_lazy < n_full, (n_lazy, n_full)
 
 
+@pytest.mark.not_per_mutant
 def test_a_plans_answer_does_not_depend_on_what_the_cache_served_before(
     robot, planner_settings, shear_path
 ):
