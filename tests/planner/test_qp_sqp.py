@@ -12,7 +12,14 @@ from gompst.planner.horizon import (
     ruckig_time_optimal,
     search_horizon,
 )
-from gompst.planner.qp import GroupStructure, LinearLimits, QPCache, QPStructure, TransportQP
+from gompst.planner.qp import (
+    GroupStructure,
+    LinearLimits,
+    QPCache,
+    QPSolution,
+    QPStructure,
+    TransportQP,
+)
 from gompst.planner.sqp import default_trust_scale, hopeless_rate, run_sqp
 
 
@@ -327,3 +334,194 @@ def test_search_restarts_a_stuck_failure_chain_from_the_closest_failure():
     assert growth[1] == (25, 22)  # 0.05 < 0.5: continue from the last failure
     assert growth[2] == (28, 22)  # 0.2 ≥ 0.05: restart from the closest failure
     assert growth[3] == (31, 22)
+
+
+# ------------------------------------------------------------------------- the QP's assembly
+
+
+def test_structure_keys_change_with_everything_compiled_into_the_problem():
+    idx = np.arange(10)[:, None] + np.zeros((1, 2), dtype=int)
+    g = GroupStructure("g", idx, (0, 1, 2))
+    assert (g.rows, g.window) == (10, 2)
+    variants = [
+        GroupStructure("h", idx, (0, 1, 2)),
+        GroupStructure("g", idx, (0, 1)),
+        GroupStructure("g", np.roll(idx, 1, axis=0), (0, 1, 2)),
+        GroupStructure("g", idx[:, :1], (0, 1, 2)),
+    ]
+    assert GroupStructure("g", idx.astype(np.int32), (0, 1, 2)).key == g.key
+    assert len({g.key, *(v.key for v in variants)}) == 5
+    s = QPStructure(12, (g,))
+    assert s.solver == "CLARABEL"
+    assert s.key == (12, "CLARABEL", (g.key,))
+    others = [QPStructure(13, (g,)), QPStructure(12, (g,), "OSQP"), QPStructure(12, (g, g))]
+    assert len({s.key, *(o.key for o in others)}) == 4
+
+
+def test_limits_box_and_solution_properties():
+    lim = LinearLimits(
+        np.full(6, -1.0), np.full(6, 2.0), np.full(6, 3.0), np.full(6, 4.0), np.full(6, 5.0), 0.01
+    )
+    lo, hi = lim.box()
+    np.testing.assert_array_equal(lo, [-1.0] * 6 + [-3.0] * 6 + [-4.0] * 6)
+    np.testing.assert_array_equal(hi, [2.0] * 6 + [3.0] * 6 + [4.0] * 6)
+    sol = QPSolution("optimal", np.zeros((3, 18)), [np.array([0.5, 1.0]), np.array([2.0])], 0.0, 0)
+    assert sol.ok
+    assert sol.slack_total == 3.5
+    assert not QPSolution("infeasible", None, [], float("nan"), 0.0).ok
+
+
+def _one_row_structure(n=24, k=12, col=0):
+    """One constraint row on state column ``col`` of waypoint ``k`` (window 1)."""
+    return QPStructure(n, (GroupStructure("row", np.array([[k]]), (col,)),))
+
+
+def _one_row_linearisation(x_ref, bound, k=12, col=0, slope=1.0):
+    """Row value ``slope·x[k, col]`` ≤ ``bound``, linearised at ``x_ref``."""
+    excess = np.array([slope * x_ref[k, col] - bound])
+    return (excess, np.array([[[slope]]]), None)
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_a_linearised_row_bounds_the_solution_at_any_reference(robot, direct):
+    """The row's right-hand side is ``J·x_ref − (value − upper)``: whatever the reference, the
+    QP's solution keeps ``q_12[0] ≤ bound`` (active: the free motion goes further) with zero
+    slack; the smoothness term is ½·w·Σ q̈²."""
+    n, q0 = 32, robot.home_q.copy()
+    q1 = q0 + np.array([0.4, 0.0, 0.0, 0.0, 0.0, 0.0])
+    qp = TransportQP(_one_row_structure(n), direct=direct)
+    qp.set_problem(_limits(robot), q0, q1, horizon=28, objective_weight=2.0)
+    free = TransportQP(QPStructure(n, ()), direct=direct)
+    free.set_problem(_limits(robot), q0, q1, horizon=28, objective_weight=2.0)
+    free.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e3), 10.0, [])
+    x_free = free.solve().x
+    bound = x_free[12, 0] - 0.02  # below where the free motion is at waypoint 12
+    rng = np.random.default_rng(2)
+    for x_ref in (np.zeros((n, 18)), rng.normal(0.0, 0.3, (n, 18))):
+        qp.set_iterate(x_ref, np.full((n, 18), 1e3), 1e4, [_one_row_linearisation(x_ref, bound)])
+        sol = qp.solve()
+        assert sol.ok, sol.status
+        assert sol.x[12, 0] == pytest.approx(bound, abs=1e-6)
+        assert sol.slack[0].shape == (1,)
+        assert sol.slack_total < 1e-7
+        assert sol.objective_smooth == pytest.approx(float(np.sum(sol.x[:, 12:] ** 2)), rel=1e-6)
+        assert qp.linear_violation(sol.x) < 1e-7
+    assert qp.stats.solves == 2
+    assert qp.stats.solve_time_s > 0.0
+    assert qp.stats.compile_time_s > 0.0
+
+
+def test_direct_and_generic_paths_give_the_same_solution(robot):
+    n, q0 = 32, robot.home_q.copy()
+    q1 = q0 + np.array([0.4, -0.2, 0.1, 0.0, 0.3, 0.0])
+    x_ref = np.tile(np.concatenate([q0, np.zeros(12)]), (n, 1))
+    x_ref += np.random.default_rng(3).normal(0.0, 0.01, (n, 18))
+    trust = np.full((n, 18), 1e3)
+    trust[:, :6] = 0.5
+    out = []
+    for direct in (True, False):
+        qp = TransportQP(_one_row_structure(n, k=8, col=1), direct=direct)
+        qp.set_problem(_limits(robot), q0, q1, horizon=28)
+        qp.set_iterate(x_ref, trust, 3.0, [_one_row_linearisation(x_ref, q0[1] - 0.3, 8, 1)])
+        out.append(qp.solve())
+    a, b = out
+    assert a.ok, a.status
+    assert b.ok, b.status
+    np.testing.assert_allclose(a.x, b.x, atol=1e-6)
+    np.testing.assert_allclose(a.slack[0], b.slack[0], atol=1e-6)
+    assert a.slack_total > 0.01  # the row cannot be met from the start inside the trust box
+    assert a.objective_smooth == pytest.approx(b.objective_smooth, rel=1e-5)
+
+
+def test_the_trust_box_bounds_the_step_and_an_empty_box_falls_back_to_the_joint_box(robot):
+    n, q0 = 32, robot.home_q.copy()
+    q1 = q0 + np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    qp = TransportQP(QPStructure(n, ()))
+    lim = _limits(robot)
+    qp.set_problem(lim, q0, q1, horizon=22)
+    x_ref = np.tile(np.concatenate([q0, np.zeros(12)]), (n, 1))
+    x_ref[:22, 0] = q0[0] + 0.2 * (0.5 - 0.5 * np.cos(np.pi * np.arange(22) / 21))
+    trust = np.full((n, 18), 1e3)
+    trust[:, :6] = 0.02
+    # waypoint 3's joint 2 is referenced 1 rad beyond its upper limit: box would be empty
+    x_ref[3, 2] = robot.q_max[2] + 1.0
+    qp.set_iterate(x_ref, trust, 1.0, [])
+    sol = qp.solve()
+    assert sol.ok, sol.status
+    inside = np.ones((n, 18), dtype=bool)
+    inside[3, 2] = False
+    inside[22:] = False  # the pinned tail is not in the trust box
+    assert np.all(np.abs(sol.x - x_ref)[:, :6][inside[:, :6]] <= 0.02 + 1e-7)
+    assert sol.x[3, 2] <= robot.q_max[2] + 1e-7  # the joint box, not the empty trust box
+    np.testing.assert_allclose(sol.x[22:, :6], np.tile(q1, (n - 22, 1)), atol=1e-7)
+    with pytest.raises(ValueError, match="trust box sizes must be >= 0"):
+        qp.set_iterate(x_ref, -trust, 1.0, [])
+
+
+def test_an_infeasible_qp_reports_its_status_without_a_solution(robot):
+    n, q0 = 16, robot.home_q.copy()
+    qp = TransportQP(_one_row_structure(n, k=4))
+    qp.set_problem(_limits(robot), q0, q0 + 1.5, horizon=3)  # 1.5 rad in 3 steps
+    x_ref = np.zeros((n, 18))
+    qp.set_iterate(x_ref, np.full((n, 18), 1e3), 1.0, [_one_row_linearisation(x_ref, 0.0, 4)])
+    sol = qp.solve()
+    assert "infeasible" in sol.status
+    assert sol.x is None
+    assert not sol.ok
+    assert [s.shape for s in sol.slack] == [(1,)]
+    assert sol.slack_total == 0.0
+    assert np.isnan(sol.objective_smooth)
+
+
+def test_qp_arguments_are_checked_with_their_names(robot):
+    with pytest.raises(ValueError, match="the QP needs at least 2 waypoints, got 1"):
+        TransportQP(QPStructure(1, ()))
+    for bad in (np.array([[-1]]), np.array([[10]])):
+        group = GroupStructure("suction", bad, (0,))
+        with pytest.raises(
+            ValueError, match=r"constraint group 'suction': window index outside 0\.\.9"
+        ):
+            TransportQP(QPStructure(10, (group,)))
+    TransportQP(QPStructure(10, (GroupStructure("edge", np.array([[0], [9]]), (0,)),)))
+    qp = TransportQP(_one_row_structure(10, k=5))
+    lim, q0 = _limits(robot), robot.home_q
+    for horizon in (0, 10):
+        with pytest.raises(ValueError, match=f"horizon {horizon} outside 1..9 of this compiled QP"):
+            qp.set_problem(lim, q0, q0, horizon=horizon)
+    qp.set_problem(lim, q0, q0, horizon=9)
+    qp.set_problem(lim, q0, q0, horizon=1)
+    x, trust = np.zeros((10, 18)), np.ones((10, 18))
+    row = _one_row_linearisation(x, 0.0, 5)
+    for penalty in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=f"penalty must be finite and >= 0, got {penalty}"):
+            qp.set_iterate(x, trust, penalty, [row])
+    qp.set_iterate(x, trust, 0.0, [row])
+    with pytest.raises(ValueError, match="one linearisation per constraint group is required"):
+        qp.set_iterate(x, trust, 1.0, [])
+    with pytest.raises(ValueError, match=r"parameter 'J0_0': shape \(1, 2\), not \(1, 1\)"):
+        qp.set_iterate(x, trust, 1.0, [(np.zeros(1), np.zeros((1, 1, 2)), None)])
+    with pytest.raises(ValueError, match="parameter 'b0': non-finite values"):
+        qp.set_iterate(x, trust, 1.0, [(np.array([np.nan]), np.ones((1, 1, 1)), None)])
+
+
+def test_qp_cache_evicts_the_oldest_and_counts_compiles():
+    built = []
+
+    def builder(structure):
+        built.append(structure.n_waypoints)
+        return TransportQP(structure)
+
+    cache = QPCache(max_entries=2)
+    a = cache.get(QPStructure(4, ()), builder)
+    b = cache.get(QPStructure(5, ()), builder)
+    assert cache.get(QPStructure(4, ()), builder) is a
+    assert len(cache) == 2
+    c = cache.get(QPStructure(6, ()), builder)  # evicts n=4, the oldest entry
+    assert len(cache) == 2
+    assert cache.get(QPStructure(5, ()), builder) is b
+    assert cache.get(QPStructure(6, ()), builder) is c
+    assert cache.get(QPStructure(4, ()), builder) is not a
+    assert built == [4, 5, 6, 4]
+    assert cache.compiles == 4
+    assert len(QPCache()) == 0
+    assert QPCache().max_entries == 64
