@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from gompst.planner.feasibility import check_feasibility
+from gompst.planner.feasibility import Clearance, check_feasibility, measure_clearance
 
 LIMIT = np.full(6, 2.0)
 
@@ -104,3 +104,125 @@ def test_non_finite_input_is_an_infinite_violation(bad):
     assert rep.worst == "finite"
     assert rep.violations["finite"] == math.inf
     assert rep.reason.startswith("finite violated by inf")
+
+
+# ----------------------------------------------------- the report: details, reason, clearance
+
+
+def _at_rest(n: int = 6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
+
+
+def test_details_name_where_each_bound_is_exceeded():
+    q, qd, qdd = _at_rest()
+    q[4, 2] = 3.5  # position 0.5 over, at waypoint 4, joint 2 (dynamics broken too)
+    report = _check(q, qd, qdd)
+    assert not report.feasible
+    assert report.violations["position"] == pytest.approx(0.5)
+    assert report.details["position"] == "waypoint 4, joint 2"
+    qdd = np.zeros((6, 6))
+    qdd[3, 1] = -4.25  # acceleration 0.25 below −4 at waypoint 3, joint 1
+    report = _check(*_at_rest()[:2], qdd)
+    assert report.violations["acceleration"] == pytest.approx(0.25)
+    assert report.details["acceleration"] == "waypoint 3, joint 1"
+    # jerk: (q̈_3 − q̈_2)/dt = −425 rad/s³ is inside ±2000; make it exceed at step 2, joint 1
+    report = _check(*_at_rest()[:2], qdd, dt=0.001)
+    assert report.violations["jerk"] == pytest.approx(4.25 / 0.001 - 2000.0)
+    assert report.details["jerk"] == "step 2, joint 1"
+    assert "velocity" not in report.details  # only exceeded bounds get a detail
+
+
+def test_reason_names_the_worst_ratio_its_tolerance_and_where():
+    q, qd, qdd = _at_rest()
+    q[2, 5] = 3.0 + 2e-6  # 2 × the position tolerance
+    qdd[1, 0] = 4.0 + 5e-4  # 5 × the acceleration tolerance: the worst ratio
+    loose = {"dynamics_q": 10.0, "dynamics_qd": 10.0}  # the bumps break the integration
+    report = _check(q, qd, qdd, tolerances=loose)
+    assert report.worst == "acceleration"
+    assert report.worst_violation == pytest.approx(5e-4)
+    assert report.reason == (
+        "acceleration violated by 0.0005 (tolerance 0.0001) (waypoint 1, joint 0)"
+    )
+    relaxed = _check(q, qd, qdd, tolerances={**loose, "acceleration": 1e-3})
+    assert relaxed.tolerances["acceleration"] == 1e-3
+    assert relaxed.worst == "position"
+    assert _check(*_at_rest()).reason == ""
+
+
+class _FakeCollision:
+    """``all_distances`` of a clearance that is known in closed form: the distance of pair 0
+    is 0.1 − q_0 (m) and of pair 1 is 0.2 + q_1; its calls are recorded."""
+
+    pair_names = ("wrist|box", "forearm|shelf")
+
+    def __init__(self):
+        self.calls = []
+
+    def all_distances(self, q):
+        self.calls.append(np.array(q))
+        return np.column_stack([0.1 - q[:, 0], 0.2 + q[:, 1]])
+
+
+def test_collision_margin_reports_the_closest_instant_and_pair():
+    q, qd, qdd = _at_rest(5)
+    q[:, 0] = [0.0, 0.02, 0.095, 0.03, 0.0]  # pair 0 comes to 5 mm at waypoint 2
+    fake = _FakeCollision()
+    report = _check(q, qd, qdd, collision=fake, margin_m=0.01, tolerances={"dynamics_q": 1.0})
+    assert report.violations["collision"] == pytest.approx(0.005)
+    assert report.clearance == Clearance(
+        pytest.approx(0.005), pytest.approx(0.02), "wrist|box", 2, None
+    )
+    assert report.details["collision"] == (
+        "t = 0.020 s (waypoint 2): wrist|box at 0.0050 m (margin 0.01 m)"
+    )
+    np.testing.assert_array_equal(fake.calls[0], q)
+    clear = _check(q, qd, qdd, collision=fake, margin_m=0.001, tolerances={"dynamics_q": 1.0})
+    assert clear.violations["collision"] == 0.0
+    assert "collision" not in clear.details
+    assert clear.clearance.distance_m == pytest.approx(0.005)
+
+
+def test_clearance_on_the_setpoint_stream_uses_its_own_samples():
+    from gompst.robot.interpolation import stream_of
+
+    q = np.zeros((4, 6))
+    qd = np.zeros((4, 6))
+    qdd = np.zeros((4, 6))
+    q[:, 1] = [0.0, -0.1, -0.15, -0.1]
+    fake = _FakeCollision()
+    c = measure_clearance(fake, q, qd, qdd, 0.01, stream_period_s=0.002)
+    times, configs, _, _ = stream_of(0.01, q, qd, qdd, 0.002)
+    np.testing.assert_array_equal(fake.calls[-1], configs)
+    d = np.column_stack([0.1 - configs[:, 0], 0.2 + configs[:, 1]])
+    k, p = np.unravel_index(np.argmin(d), d.shape)
+    assert c == Clearance(float(d[k, p]), float(times[k]), fake.pair_names[p], int(k), 0.002)
+    assert c.describe().startswith(f"t = {times[k]:.3f} s (setpoint {k}): ")
+    assert measure_clearance(fake, q, qd, qdd, 0.01).describe() == (
+        "t = 0.020 s (waypoint 2): forearm|shelf"
+    )
+
+
+def test_no_pairs_means_no_clearance():
+    class NoPairs:
+        pair_names = ()
+
+        def all_distances(self, q):
+            return np.zeros((q.shape[0], 0))
+
+    q, qd, qdd = _at_rest(3)
+    assert measure_clearance(NoPairs(), q, qd, qdd, 0.01) is None
+    report = _check(q, qd, qdd, collision=NoPairs(), margin_m=0.01)
+    assert "collision" not in report.violations
+    assert report.clearance is None
+    assert report.feasible
+
+
+def test_a_zero_tolerance_makes_any_violation_the_worst():
+    q, qd, qdd = _at_rest()
+    q[2, 0] = 3.0 + 1e-9  # tiny, but its tolerance is 0
+    qdd[1, 0] = 4.0 + 5e-5  # inside its tolerance
+    report = _check(q, qd, qdd, tolerances={"position": 0.0, "dynamics_q": 1.0})
+    assert report.worst == "position"
+    assert not report.feasible
+    exact = _check(*_at_rest(), tolerances={"position": 0.0})
+    assert exact.feasible
