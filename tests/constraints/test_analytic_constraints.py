@@ -346,22 +346,31 @@ def _boundary_oracle(sheet, mass, theta_deg, a_values, azimuths_deg):
 
 
 @pytest.mark.parametrize(
-    ("mass", "vacuum", "density"),
-    [(1.5, None, None), (2.2, 20.0, None), (2.0, 0.05, None), (2.0, None, 2000.0)],
+    ("mass", "vacuum", "density", "azimuths"),
+    [
+        (1.5, None, None, (0.0, 45.0)),
+        (2.2, 20.0, None, (0.0, 45.0)),
+        (2.0, 0.05, None, (0.0, 45.0)),
+        (1.5, 3.0, None, (0.0, 45.0)),
+        (2.0, None, 2000.0, (45.0, 0.0)),
+    ],
 )
-def test_fit_multimodal_extracts_the_grid_boundary_point_by_point(sheet, mass, vacuum, density):
+def test_fit_multimodal_extracts_the_grid_boundary_point_by_point(
+    sheet, mass, vacuum, density, azimuths
+):
     """A coarse grid, walked by hand: boundary, capped rows (no failure up to the grid's top),
     modes, the grid itself and the polynomial (numpy's polyfit, highest power first). With a
-    vacuum of 0.05 kPa the first grid load already fails (boundary 0); the tall block fails by
-    moment imbalance."""
+    vacuum of 0.05 kPa the first grid load already fails (boundary 0), with 3 kPa the second
+    (boundary = the first load); the tall block fails by moment imbalance at 45° and by sliding
+    at 0°, later: every azimuth counts, and the mode is the first failing azimuth's."""
     sheet = sheet if vacuum is None else sheet.with_vacuum(vacuum)
     if density is not None:  # a tall block (a fifth of steel's density): it tips over
         sheet = dataclasses.replace(sheet, density_kg_m3=density)
     kwargs = {"theta_max_deg": 150.0, "n_theta": 6, "a_grid_max": 40.0, "a_grid_step": 4.0}
-    fit = fit_multimodal(sheet, mass, azimuths_deg=(0.0, 45.0), order=3, **kwargs)
+    fit = fit_multimodal(sheet, mass, azimuths_deg=azimuths, order=3, **kwargs)
     theta_deg = np.linspace(0.0, 150.0, 6)
     a_values = np.arange(1, 11) * 4.0
-    boundary, capped, modes = _boundary_oracle(sheet, mass, theta_deg, a_values, (0.0, 45.0))
+    boundary, capped, modes = _boundary_oracle(sheet, mass, theta_deg, a_values, azimuths)
     np.testing.assert_allclose(fit.a_grid, a_values)
     np.testing.assert_allclose(fit.theta_rad, np.radians(theta_deg))
     assert fit.theta_max_rad == pytest.approx(math.radians(150.0))
@@ -386,6 +395,8 @@ def test_fit_multimodal_extracts_the_grid_boundary_point_by_point(sheet, mass, v
     )
     if vacuum == 0.05:
         assert boundary[0] == 0.0
+    elif vacuum == 3.0:
+        assert 4.0 in boundary
     else:
         assert len(set(modes)) >= 2, "the grid must see more than one failure mode"
     if density is not None:
@@ -425,3 +436,31 @@ def test_fit_multimodal_defaults_and_arguments(sheet):
     assert fit_multimodal(
         sheet, 1.5, theta_max_deg=0.5, n_theta=2, order=1, a_grid_max=5.0, a_grid_step=5.0
     ).coeffs.shape == (2,)
+
+
+def test_fit_multimodal_default_grid(sheet):
+    """The documented default grid (called with defaults, not read from the signature): θ every
+    1° to 120°, ‖s‖ every 0.05 m/s² to 150 m/s², a quartic."""
+    fit = fit_multimodal(sheet, 1.5)
+    np.testing.assert_allclose(np.degrees(fit.theta_rad), np.arange(121.0), atol=1e-9)
+    assert fit.theta_max_rad == pytest.approx(math.radians(120.0))
+    assert fit.a_grid.size == 3000
+    np.testing.assert_allclose(fit.a_grid[[0, 1, -1]], [0.05, 0.10, 150.0])
+    assert fit.coeffs.shape == (5,)
+
+
+def test_a_pull_equal_to_the_suction_force_is_held_on_the_boundary(sheet):
+    """m = 1 kg pulled straight off with exactly Σ f_s: the cups' total is 0 — not negative (no
+    force imbalance), no cup below 0 (no moment imbalance), no shear (no sliding): held, on
+    the boundary. A lateral load at the same pull slides (γ = ∞ with nothing pressing)."""
+    n_fs = sheet.n_cups * sheet.suction_force_per_cup_n
+    sol = solve_quasi_static(sheet, 1.0, np.array([0.0, 0.0, -n_fs]))
+    assert float(sol.alpha.sum()) == 0.0
+    assert not bool(sol.force_imbalance)
+    assert not bool(sol.moment_imbalance)
+    assert not bool(sol.sliding)
+    assert float(sol.gamma) == 0.0
+    assert bool(sol.held)
+    shear = solve_quasi_static(sheet, 1.0, np.array([1.0, 0.0, -n_fs]))
+    assert bool(shear.sliding)
+    assert not bool(shear.held)

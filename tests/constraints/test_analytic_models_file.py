@@ -56,7 +56,11 @@ def test_a_valid_file_is_read_as_written(tmp_path):
     # lookup tolerates float noise of 1e-6 kg, not more
     assert models.entry(1.3 + 5e-7) is models.entry(1.3)
     with pytest.raises(
-        KeyError, match=re.escape("no analytic model for mass 1.31 kg (have [1.3, 2.2])")
+        KeyError,
+        match=re.escape(
+            "no analytic model for mass 1.31 kg (have [1.3, 2.2]); compute it with "
+            "gompst.constraints.multimodal_model.fit_multimodal"
+        ),
     ):
         models.entry(1.31)
     # the edges of the ranges are allowed: θ_max = π, masses up to 1 t
@@ -71,9 +75,11 @@ def test_models_build_the_constraints_of_their_entry(tmp_path, robot):
     models = load_analytic_models(path)
     uni = models.unimodal(robot, 1.7)
     assert isinstance(uni, UnimodalConstraint)
+    assert uni.robot is robot
     assert uni.a_fail == 25.0
     multi = models.multimodal(robot, 1.3)
     assert isinstance(multi, MultimodalConstraint)
+    assert multi.robot is robot
     np.testing.assert_array_equal(multi.coeffs, [30.0, -2.0, 0.5, 0.0, 0.01])
     assert multi.theta_max_rad == 2.0
     jac_fn = object()
@@ -229,14 +235,18 @@ def test_constructors_refuse_bad_parameters(robot):
             MultimodalConstraint(robot, [10.0], theta_max_rad=bad)
     assert MultimodalConstraint(robot, [10.0], theta_max_rad=math.pi).theta_max_rad == math.pi
     assert MultimodalConstraint(robot, [[10.0, 2.0]]).coeffs.shape == (2,)
+    assert MultimodalConstraint(robot, [10, 2]).coeffs.dtype == float
     np.testing.assert_array_equal(MultimodalConstraint(robot, [10.0, 2.0, 3.0]).dcoeffs, [2.0, 6.0])
 
 
-def _counting_jacobian_fn(calls: list):
+def _counting_jacobian_fn(calls: list, expected_robot=None):
     """A specific-force Jacobian function reporting s = (0, 0, −k) at waypoint k, the same
-    interface as :func:`specific_force_jacobian`."""
+    interface as :func:`specific_force_jacobian`; it checks that it gets the constraint's
+    robot and all three arrays."""
 
     def fn(robot, q, qd, qdd):
+        assert expected_robot is None or robot is expected_robot
+        assert qd.shape == q.shape == qdd.shape
         calls.append(q.shape)
         n = q.shape[0]
         s = np.zeros((n, 3))
@@ -251,7 +261,7 @@ def _counting_jacobian_fn(calls: list):
 def test_values_use_the_given_jacobian_fn_and_report_rows_only(robot, make_trajectory, kind):
     q, qd, qdd = make_trajectory(robot, 5, seed=2)
     calls: list = []
-    fn = _counting_jacobian_fn(calls)
+    fn = _counting_jacobian_fn(calls, robot)
     if kind == "unimodal":
         con = UnimodalConstraint(robot, 3.5, jacobian_fn=fn)
         expected, upper = np.arange(1.0, 6.0), np.full(5, 3.5)
@@ -288,3 +298,49 @@ def test_values_without_a_jacobian_fn_are_the_specific_force_rows(robot, make_tr
     assert out.labels[0] == f"suction_{kind} waypoint 0"
     with pytest.raises(ValueError, match="'qd' must have shape"):
         con.values(q, qd[:, :5], qdd)
+
+
+@pytest.mark.parametrize("bad", [0, 1, 2])
+def test_trajectory_arrays_are_checked_by_name(bad):
+    from gompst.constraints.suction import check_trajectory
+
+    names = ("q", "qd", "qdd")
+    arrays = [np.zeros((4, 6)) for _ in names]
+    arrays[bad] = np.zeros((4, 5))
+    with pytest.raises(
+        ValueError,
+        match=rf"^suction constraint: '{names[bad]}' must have shape \(N, 6\), got \(4, 5\)$",
+    ):
+        check_trajectory(*arrays)
+    arrays = [np.zeros((4, 6)) for _ in names]
+    arrays[bad][1, 2] = np.nan
+    with pytest.raises(
+        ValueError, match=rf"^suction constraint: '{names[bad]}' contains non-finite values$"
+    ):
+        check_trajectory(*arrays)
+    arrays = [np.zeros((4, 6)) for _ in names]
+    arrays[bad] = np.zeros((3, 6))
+    with pytest.raises(ValueError, match=r"shapes differ"):
+        check_trajectory(*arrays)
+    with pytest.raises(ValueError, match=r"must have shape \(N, 6\), got \(0, 6\)"):
+        check_trajectory(np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6)))
+    one = check_trajectory(*[np.zeros((1, 6), dtype=int) for _ in names])
+    assert all(a.dtype == float and a.shape == (1, 6) for a in one)
+
+
+def test_trajectory_specific_force_is_float_whatever_the_jacobian_fn_returns(robot):
+    from gompst.constraints.suction import trajectory_specific_force
+
+    def integer_fn(robot_, q, qd, qdd):
+        n = q.shape[0]
+        ones = np.ones((n, 3, 6), dtype=int)
+        return SimpleNamespace(
+            s=np.tile([0, 0, -10], (n, 1)), d_q=ones, d_qd=2 * ones, d_qdd=3 * ones
+        )
+
+    q = np.tile(robot.home_q, (2, 1))
+    sf = trajectory_specific_force(robot, q, np.zeros((2, 6)), np.zeros((2, 6)), integer_fn)
+    assert sf.s.dtype == float
+    assert sf.s.tolist() == [[0.0, 0.0, -10.0]] * 2
+    assert sf.ds_dx.shape == (2, 3, 18)
+    np.testing.assert_array_equal(sf.ds_dx[0, 0], [1] * 6 + [2] * 6 + [3] * 6)

@@ -15,7 +15,7 @@ from gompst.constraints.learned import (
 )
 from gompst.learn.mlp import SuctionMLP
 from gompst.learn.modelfile import ModelCard, ModelFileError, load_model, save_model
-from gompst.robot.specific_force import specific_force
+from gompst.robot.specific_force import specific_force, specific_force_jacobian
 
 
 def make_net(h: int, seed: int) -> SuctionMLP:
@@ -194,3 +194,80 @@ def test_g_along_trajectory_reads_the_model_file_at_the_trajectorys_step(
     (tmp_path / "broken.json").write_bytes((tmp_path / "m.json").read_bytes())
     with pytest.raises(ModelFileError, match=r"broken\.pt"):
         g_along_trajectory(robot, broken, 1.6, traj)
+
+
+def test_a_loaded_model_is_checked_against_the_trajectorys_step(tmp_path, robot):
+    net = make_net(2, seed=21)
+    path = _save(net, tmp_path / "m.pt", t_step_s=0.024)
+    loaded = load_model(path)
+    # without a step to check, a loaded model is taken as it is
+    assert LearnedSuctionConstraint(robot, loaded, 1.5, 0.5).h == 2
+    LearnedSuctionConstraint(robot, loaded, 1.5, 0.5, t_step_s=0.024 + 1e-12)
+    with pytest.raises(ModelFileError) as err:
+        LearnedSuctionConstraint(robot, loaded, 1.5, 0.5, t_step_s=0.032)
+    assert str(err.value) == (
+        f"{loaded.path}: model was trained with t_step_s=0.024, the trajectory uses 0.032"
+    )
+    # a path is checked when it is loaded, before the card is read into a LoadedModel
+    with pytest.raises(ModelFileError, match=r"m\.json: model was trained with t_step_s=0\.024"):
+        LearnedSuctionConstraint(robot, path, 1.5, 0.5, t_step_s=0.032)
+
+
+def test_arguments_are_refused_with_what_was_given(robot):
+    net = make_net(1, 0)
+    with pytest.raises(
+        TypeError, match=r"^model must be a LoadedModel, SuctionMLP or path, got <class 'int'>$"
+    ):
+        LearnedSuctionConstraint(robot, 42, mass_kg=1.5, d_safe=0.5)
+    for mass in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=f"^mass_kg must be > 0, got {mass}$"):
+            LearnedSuctionConstraint(robot, net, mass_kg=mass, d_safe=0.5)
+    assert LearnedSuctionConstraint(robot, net, mass_kg=0.5, d_safe=0.0).mass_kg == 0.5
+    with pytest.raises(
+        ValueError, match=r"^d_safe must be > 0 with scale='logit' \(logit 0 is -inf\)$"
+    ):
+        LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=0.0, scale="logit")
+
+
+def test_the_callers_network_is_left_as_it_was(robot):
+    """The constraint evaluates a float64 copy: the caller's float32 module, which may be in
+    training, keeps its dtype and its parameters' gradient flags."""
+    net = make_net(3, seed=5)
+    before = [p.detach().clone() for p in net.parameters()]
+    con = LearnedSuctionConstraint(robot, net, mass_kg=1.5, d_safe=0.5)
+    assert all(p.dtype == torch.float32 for p in net.parameters())
+    assert all(p.requires_grad for p in net.parameters())
+    assert all(p.dtype == torch.float64 for p in con._net.parameters())
+    for p, b in zip(net.parameters(), before, strict=True):
+        assert torch.equal(p, b)
+
+
+def _counting_jacobian_fn(robot, calls):
+    """The specific-force Jacobian of the robot, recording each call's waypoint count."""
+
+    def fn(robot_, q, qd, qdd):
+        assert robot_ is robot
+        calls.append(q.shape[0])
+        return specific_force_jacobian(robot, q, qd, qdd)
+
+    return fn
+
+
+@pytest.mark.parametrize("scale", ["probability", "logit"])
+def test_a_given_jacobian_fn_serves_values_and_evaluate(robot, make_trajectory, scale):
+    q, qd, qdd = make_trajectory(robot, 6, seed=30)
+    net = make_net(3, seed=31)
+    calls = []
+    con = LearnedSuctionConstraint(
+        robot, net, 1.5, 0.5, scale=scale, jacobian_fn=_counting_jacobian_fn(robot, calls)
+    )
+    plain = LearnedSuctionConstraint(robot, net, 1.5, 0.5, scale=scale)
+    v, ref = con.values(q, qd, qdd), plain.values(q, qd, qdd)
+    assert calls == [6]
+    np.testing.assert_allclose(v.value, ref.value, atol=1e-12)
+    assert v.labels == tuple(f"suction g_theta waypoint {t}" for t in range(6))
+    e = con.evaluate(q, qd, qdd)
+    assert calls == [6, 6]
+    np.testing.assert_allclose(e.value, ref.value, atol=1e-12)
+    np.testing.assert_allclose(e.jacobian, plain.evaluate(q, qd, qdd).jacobian, atol=1e-12)
+    assert e.labels == v.labels
