@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 
 import numpy as np
@@ -687,3 +688,172 @@ def test_detection_accuracy_without_truth_or_failures():
     assert acc["n_true_failures"] == 0
     table_no_vent = _truth_table().assign(truth_t_vent_s=np.nan)
     assert "vs_venting" not in detection_accuracy(table_no_vent, 0.006, 0.024)
+
+
+# ------------------------------------------------ the loss rule on noise-free traces, by hand
+
+STEP = 0.006
+
+
+def _steps(t_vent: float | None, t_end: float = 1.0, hold: float = 70.0, vented: float = 100.0):
+    """A noise-free trace at 6 ms from −0.3 s: ``hold`` kPa, then a linear rise over 3 samples
+    to ``vented`` from ``t_vent`` on (None: held throughout)."""
+    t = np.round(-0.3 + STEP * np.arange(round((t_end + 0.3) / STEP) + 1), 9)
+    p = np.full(t.shape, hold)
+    if t_vent is not None:
+        k = int(np.searchsorted(t, t_vent))
+        ramp = np.array([0.25, 0.5, 0.75])
+        p[k : k + 3] = hold + ramp * (vented - hold)
+        p[k + 3 :] = vented
+    return t, p
+
+
+def test_a_vent_is_found_with_every_field_of_the_detection():
+    t, p = _steps(0.402)
+    d = DET.detect(t, p)
+    assert d.status == "failed"
+    assert d.failed
+    assert d.p_hold_kpa == 70.0
+    assert d.noise_kpa == 0.0
+    assert d.vacuum_kpa == pytest.approx(P_ATM_KPA - 70.0)
+    assert d.p_end_kpa == 100.0
+    # λ = 0.25, 0.5, 0.75, 1 at 0.402, 0.408, 0.414, 0.420 (after the 3-sample median: the same
+    # ramp); the 0.95 level is crossed between 0.414 (0.75) and 0.420 (1.0): 0.8 of the way
+    assert d.t_loss_s == pytest.approx(0.414 + 0.8 * STEP, abs=1e-12)
+
+
+def test_a_loss_shorter_than_the_confirmation_is_held():
+    """The trace ends lost, but for less than ``confirm_s`` (50 ms): not confirmed, held; every
+    field is the held lift's."""
+    t, p = _steps(1.0 - 0.030)
+    d = DET.detect(t, p)
+    assert (d.status, d.failed) == ("held", False)
+    assert math.isnan(d.t_loss_s)
+    assert math.isnan(d.p_end_kpa)
+    assert d.p_hold_kpa == 70.0
+    assert d.noise_kpa == 0.0
+    assert d.vacuum_kpa == pytest.approx(P_ATM_KPA - 70.0)
+    # lost for 54 ms (from the ramp's 0.75 sample on): confirmed
+    t, p = _steps(1.0 - 0.066)
+    assert DET.detect(t, p).status == "failed"
+
+
+def test_a_held_trace_reports_its_levels():
+    t, p = _steps(None)
+    p = p + np.where(t < 0, 0.0, 1.0)  # a 1 kPa step during the motion: far from the lost level
+    d = DET.detect(t, p)
+    assert (d.status, d.failed) == ("held", False)
+    assert (d.p_hold_kpa, d.noise_kpa) == (70.0, 0.0)
+    assert d.vacuum_kpa == pytest.approx(P_ATM_KPA - 70.0)
+    assert math.isnan(d.t_loss_s)
+    assert math.isnan(d.p_end_kpa)
+
+
+def test_the_baseline_is_the_last_window_before_the_motion():
+    """p_hold and σ come from the samples in [t_last_pre − baseline_s, 0) (69/70/71 kPa,
+    median 70, MAD 1): older samples (60 kPa) and the motion's (75 kPa) are not in it; without
+    3 pre-motion samples, the first ``baseline_s`` of the log."""
+    t, p = _steps(None)
+    p = p.copy()
+    window = (t < 0) & (t >= t[t < 0][-1] - 0.1 - 1e-12)
+    p[t < 0] = 60.0
+    p[window] = np.resize([69.0, 70.0, 71.0], int(window.sum()))
+    p[t >= 0] = 75.0
+    d = DET.detect(t, p)
+    assert d.p_hold_kpa == 70.0
+    assert d.noise_kpa == pytest.approx(1.4826)
+    assert d.status == "held"  # 75 kPa during the motion: 5 of 31 kPa lost, not half
+    # no pre-motion part: the first 0.1 s of the log
+    t2 = t[t >= 0]
+    p2 = np.where(t2 <= t2[0] + 0.1, 72.0, 73.0)
+    d2 = DET.detect(t2, p2)
+    assert d2.p_hold_kpa == 72.0
+    assert d2.status == "held"
+    # two pre-motion samples are not a baseline either
+    t3 = t[t >= -0.012]
+    p3 = np.where(t3 < 0, 65.0, np.where(t3 <= t3[0] + 0.1, 72.0, 73.0))
+    assert DET.detect(t3, p3).p_hold_kpa == 72.0
+
+
+def test_no_grasp_threshold_and_trace_validation():
+    t, p = _steps(None, hold=P_ATM_KPA - 5.0)  # exactly the minimum vacuum: a grasp
+    assert DET.detect(t, p).status == "held"
+    t, p = _steps(None, hold=P_ATM_KPA - 4.99)
+    d = DET.detect(t, p)
+    assert d.status == "no_grasp"
+    assert math.isnan(d.t_loss_s)
+    assert d.vacuum_kpa == pytest.approx(4.99)
+    for bad_t, bad_p in (
+        (np.zeros(5), np.zeros(4)),
+        (np.zeros((3, 2)), np.zeros((3, 2))),
+        (np.arange(2.0), np.zeros(2)),
+    ):
+        with pytest.raises(
+            ValueError, match=r"^pressure trace: need matching 1-D arrays of ≥ 3 samples"
+        ):
+            DET.detect(bad_t, bad_p)
+    t, p = _steps(None)
+    assert DET.detect(t[:3], p[:3]).status == "held"  # 3 samples are enough
+    assert DET.detect(t.astype(np.float32), p.astype(int)).p_hold_kpa == 70.0
+
+
+def test_the_lost_level_is_inclusive():
+    """A final plateau of exactly ``lost_fraction`` of the vacuum gone counts as lost."""
+    hold = 69.325  # the lost level 69.325 + 16 kPa is exact in binary
+    v0 = P_ATM_KPA - hold
+    assert (hold + 0.5 * v0) - hold == 0.5 * v0
+    t, p = _steps(0.5, hold=hold, vented=hold + 0.5 * v0)
+    assert DET.detect(t, p).status == "failed"
+    t, p = _steps(0.5, hold=hold, vented=hold + 0.5 * v0 - 1e-6)
+    assert DET.detect(t, p).status == "held"
+
+
+def test_lift_windows_edges_and_types():
+    t = np.arange(-0.016, 0.1, 0.008)
+    s = np.column_stack([t, 2 * t, 3 * t])
+    with pytest.raises(ValueError, match=r"^h must be ≥ 1 and t_step > 0, got h=0, t_step=0.024$"):
+        lift_windows(t, s, 0, 0.024, None)
+    with pytest.raises(ValueError, match=r"^h must be ≥ 1 and t_step > 0, got h=2, t_step=0.0$"):
+        lift_windows(t, s, 2, 0.0, None)
+    with pytest.raises(ValueError, match=r"^samples start at 0.008 s, after the motion start"):
+        lift_windows(t[3:], s[3:], 2, 0.024, None)
+    x, y, t_end = lift_windows(t[2:], s[2:], 2, 0.024, None)  # starting exactly at 0 is fine
+    assert t_end[0] == 0.0
+    x, y, t_end = lift_windows(t, s, 2, 0.024, 0.0)  # a loss at the motion start: one window
+    assert x.shape == (1, 2, 3)
+    assert y.tolist() == [1]
+    assert y.dtype == np.int8
+    x, y, t_end = lift_windows(t, s, 3, 0.024, -0.001)  # before the motion start: none
+    assert (x.shape, y.shape, t_end.shape) == ((0, 3, 3), (0,), (0,))
+    assert y.dtype == np.int8
+    # a loss after the log's end is cut at the end
+    x, y, t_end = lift_windows(t, s, 1, 0.024, 5.0)
+    assert t_end[-1] == pytest.approx(0.096)
+    assert y[-1] == 1
+    x, y, _ = lift_windows(t.astype(int), s.astype(int), 1, 0.024, None)
+    assert x.dtype == float
+
+
+def test_split_lifts_edges():
+    lifts = pd.DataFrame(
+        {
+            "lift_id": [f"l{i}" for i in range(6)],
+            "mass_kg": [1.3, 1.3, 1.3, 1.5, 1.5, 2.2],
+            "failed": [False, False, False, True, True, False],
+        }
+    )
+    for bad in (0.0, 1.0, 1.5):
+        with pytest.raises(
+            ValueError, match=f"^label.train_fraction must be in \\(0, 1\\), got {bad}$"
+        ):
+            split_lifts(lifts, bad, np.random.default_rng(0))
+    split = split_lifts(lifts, 0.01, np.random.default_rng(0))
+    # groups of 2 and 3 keep at least one lift on each side; a group of 1 goes where rounding says
+    by_group = {(1.3, False): ["l0", "l1", "l2"], (1.5, True): ["l3", "l4"]}
+    for ids in by_group.values():
+        assert sorted(split[i] for i in ids).count("train") == 1
+    assert split["l5"] == "test"  # round(0.01) = 0 lifts of 1 to train
+    split = split_lifts(lifts, 0.99, np.random.default_rng(0))
+    for ids in by_group.values():
+        assert sorted(split[i] for i in ids).count("test") == 1
+    assert split["l5"] == "train"
