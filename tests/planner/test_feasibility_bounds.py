@@ -226,3 +226,110 @@ def test_a_zero_tolerance_makes_any_violation_the_worst():
     assert not report.feasible
     exact = _check(*_at_rest(), tolerances={"position": 0.0})
     assert exact.feasible
+
+
+def test_non_finite_report_is_false_with_a_zero_tolerance():
+    q, qd, qdd = _at_rest()
+    qd[2, 1] = np.inf
+    report = _check(q, qd, qdd)
+    assert report.feasible is False
+    assert report.tolerances["finite"] == 0.0
+    assert report.violations == {"finite": math.inf}
+
+
+def test_a_small_jerk_excess_is_located_and_no_collision_model_means_no_clearance():
+    q, qd, qdd = _at_rest()
+    qdd[3:, 4] = 2000.5 * 0.01  # one step of (2000.5 rad/s³ · 10 ms): 0.5 rad/s³ over the limit
+    report = _check(q, qd, qdd, tolerances={"dynamics_q": 10.0, "dynamics_qd": 10.0, "goal": 10.0})
+    assert report.violations["jerk"] == pytest.approx(0.5)
+    assert report.details["jerk"] == "step 2, joint 4"
+    assert report.clearance is None
+    assert "collision" not in report.violations
+
+
+class _FakeSuction:
+    """A suction constraint with known rows: value 0.2·(t + 1) against an upper of 0.5, so rows
+    2.. violate and row N−1 is the worst; records the arrays it is given."""
+
+    name = "fake_suction"
+
+    def __init__(self, labels: bool):
+        self.labels = labels
+        self.seen = []
+
+    def values(self, q, qd, qdd):
+        from types import SimpleNamespace
+
+        self.seen.append((q, qd, qdd))
+        n = q.shape[0]
+        value = 0.2 * (np.arange(n) + 1.0)
+        upper = np.full(n, 0.5)
+        return SimpleNamespace(
+            value=value,
+            upper=upper,
+            worst_violation=float(np.max(value - upper)),
+            labels=tuple(f"fake row {t}" for t in range(n)) if self.labels else (),
+        )
+
+
+@pytest.mark.parametrize("labels", [True, False])
+def test_suction_rows_are_evaluated_on_the_trajectory_and_located(labels):
+    q, qd, qdd = _at_rest(5)
+    qdd[:, 0] = 0.25  # each array distinct, so the constraint must get all three as given
+    qd[:, 0] = 0.5
+    fake = _FakeSuction(labels)
+    report = _check(
+        q,
+        qd,
+        qdd,
+        suction=[fake],
+        tolerances={"dynamics_q": 10.0, "dynamics_qd": 10.0, "start": 10.0, "goal": 10.0},
+    )
+    ((seen_q, seen_qd, seen_qdd),) = fake.seen
+    np.testing.assert_array_equal(seen_q, q)
+    np.testing.assert_array_equal(seen_qd, qd)
+    np.testing.assert_array_equal(seen_qdd, qdd)
+    assert report.violations["fake_suction"] == pytest.approx(0.5)
+    assert report.tolerances["fake_suction"] == 1e-3  # the suction family's default
+    where = "fake row 4" if labels else "row 4"
+    assert report.details["fake_suction"] == f"{where}: 1 > 0.5"
+    assert report.worst == "fake_suction"
+    assert not report.feasible
+
+
+def test_rows_within_their_bound_get_no_detail():
+    class Inside(_FakeSuction):
+        def values(self, q, qd, qdd):
+            v = super().values(q, qd, qdd)
+            v.value = v.value * 0.0
+            v.worst_violation = 0.0
+            return v
+
+    q, qd, qdd = _at_rest(5)
+    report = _check(q, qd, qdd, suction=[Inside(labels=True)])
+    assert report.violations["fake_suction"] == 0.0
+    assert "fake_suction" not in report.details
+    assert report.feasible
+
+
+def test_a_zero_tolerance_without_violation_never_becomes_the_worst():
+    q, qd, qdd = _at_rest()
+    qdd[1, 0] = 4.0 + 5e-4  # an acceleration violation of ratio 5
+    loose = {"dynamics_q": 10.0, "dynamics_qd": 10.0, "position": 0.0}
+    report = _check(q, qd, qdd, tolerances=loose)
+    assert report.worst == "acceleration"
+    # feasible, with violations inside their tolerances: the worst is the largest ratio, not
+    # a check whose tolerance is 0 and whose violation is 0
+    qdd[1, 0] = 4.0 + 5e-5
+    report = _check(q, qd, qdd, tolerances=loose)
+    assert report.feasible
+    assert report.worst in ("acceleration", "dynamics_q", "dynamics_qd")
+    assert report.worst_violation > 0.0
+
+
+def test_the_clearances_time_is_the_waypoints():
+    q, qd, qdd = _at_rest(10)
+    q[:, 0] = np.linspace(0.0, 0.09, 10)  # pair 0 closest at the last waypoint (t = 0.09 s)
+    c = measure_clearance(_FakeCollision(), q, qd, qdd, 0.01)
+    assert (c.sample, c.pair) == (9, "wrist|box")
+    assert c.time_s == pytest.approx(0.09)
