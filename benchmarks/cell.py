@@ -1,18 +1,21 @@
 """Virtual-cell speed: simulated seconds per wall second, and lifts per second in a batch.
 
-    python benchmarks/cell.py [--lifts 24]
+    python benchmarks/cell.py [--lifts 24] [--record FILE]
 
-Prints one line per figure and a JSON summary as the last line. Runs on one core (the cell is
-single-threaded); numbers depend on the machine's load.
+Prints one line per figure and a JSON summary as the last line (``--record`` also writes it, with
+the command, machine and load: ``benchmarks/record.py``). Runs on one core (the cell is
+single-threaded); numbers depend on the machine's load: the per-CPU-second figures much less.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 
 import numpy as np
+import record
 
 from gompst.cell.calibration import static_hold
 from gompst.cell.lift import LiftRequest, LiftRunner
@@ -20,10 +23,35 @@ from gompst.config import REPO_ROOT, load_params
 from gompst.robot.model import load_robot_from_params
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--lifts", type=int, default=24)
-    args = parser.parse_args()
+def summarise(single: dict, batch: dict) -> dict:
+    """The JSON summary from the single lift's (best of its repeats) and the batch's figures:
+    ``single`` holds ``request``, ``sim_s``, ``hold_s``, ``wall_s``, ``cpu_s``;
+    ``batch`` ``lifts``, ``failed``, ``sim_s``, ``wall_s``, ``cpu_s``, ``masses_kg``, the
+    ``angles_deg``, and the ``a_max`` / ``j_max`` ranges."""
+    return {
+        "lift": {
+            **single,
+            "real_time_factor": single["sim_s"] / single["wall_s"],
+            "real_time_factor_per_cpu_s": single["sim_s"] / single["cpu_s"],
+        },
+        "batch": {
+            **batch,
+            "lifts_per_s_wall": batch["lifts"] / batch["wall_s"],
+            "lifts_per_cpu_s": batch["lifts"] / batch["cpu_s"],
+        },
+    }
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lifts", type=int, default=24)
+    record.add_record_argument(ap, "cell")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    run = record.start()
     params = load_params(REPO_ROOT / "params.yaml")
     robot = load_robot_from_params(params)
     runner = LiftRunner.from_params(robot, params)
@@ -41,20 +69,29 @@ def main() -> None:
         best = min(best, time.perf_counter() - t0)
         best_cpu = min(best_cpu, time.process_time() - c0)
     sim_s = float(res.record.truth_t[-1] + runner.cell.timestep_s)
-    rt, rt_cpu = sim_s / best, sim_s / best_cpu
+    single = {
+        "request": dataclasses.asdict(req),
+        "hold_s": float(runner.cell.lift.hold_s),
+        "repeats": 3,
+        "sim_s": sim_s,
+        "timestep_s": float(runner.cell.timestep_s),
+        "wall_s": best,
+        "cpu_s": best_cpu,
+    }
     print(
         f"one lift: {sim_s:.2f} s simulated in {best:.3f} s wall ({best_cpu:.3f} s CPU) -> "
-        f"{rt:.1f}x real time wall, {rt_cpu:.1f}x per CPU second"
+        f"{sim_s / best:.1f}x real time wall, {sim_s / best_cpu:.1f}x per CPU second"
     )
 
     rng = np.random.default_rng(0)
     masses = [float(m) for m in params.object.train_masses_kg]
+    angles, j_maxes, a_range = [0.0, 30.0, 45.0, 60.0, 90.0], [50.0, 150.0, 500.0, 2000.0], (3, 30)
     requests = [
         LiftRequest(
             float(rng.choice(masses)),
-            float(rng.choice([0.0, 30.0, 45.0, 60.0, 90.0])),
-            float(rng.uniform(3.0, 30.0)),
-            float(rng.choice([50.0, 150.0, 500.0, 2000.0])),
+            float(rng.choice(angles)),
+            float(rng.uniform(*a_range)),
+            float(rng.choice(j_maxes)),
             seed=k,
         )
         for k in range(args.lifts)
@@ -67,26 +104,23 @@ def main() -> None:
         sim_total += float(out.record.truth_t[-1])
         failed += out.failed
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    rate, rate_cpu = len(requests) / wall, len(requests) / cpu
+    batch = {
+        "lifts": len(requests),
+        "failed": int(failed),
+        "sim_s": sim_total,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "masses_kg": masses,
+        "angles_deg": angles,
+        "a_max_range": list(a_range),
+        "j_max_values": j_maxes,
+    }
     print(
         f"batch: {len(requests)} lifts ({failed} failed, {sim_total:.1f} s simulated) in "
-        f"{wall:.2f} s wall ({cpu:.2f} s CPU) -> {rate:.2f} lifts/s wall, "
-        f"{rate_cpu:.2f} lifts per CPU second"
+        f"{wall:.2f} s wall ({cpu:.2f} s CPU) -> {len(requests) / wall:.2f} lifts/s wall, "
+        f"{len(requests) / cpu:.2f} lifts per CPU second"
     )
-    print(
-        json.dumps(
-            {
-                "lift_sim_s": round(sim_s, 3),
-                "lift_wall_s": round(best, 4),
-                "real_time_factor": round(rt, 2),
-                "real_time_factor_per_cpu_s": round(rt_cpu, 2),
-                "batch_lifts": len(requests),
-                "batch_wall_s": round(wall, 3),
-                "lifts_per_s_wall": round(rate, 3),
-                "lifts_per_cpu_s": round(rate_cpu, 3),
-            }
-        )
-    )
+    print(json.dumps(record.write_record(args.record, summarise(single, batch), run)))
 
 
 if __name__ == "__main__":

@@ -20,7 +20,8 @@ the JSON summary.
 
 ``--warm-start FILE`` starts the service with the learned warm start (docs/warm-start.md), so
 its GOMP-ST requests are warm-started; ``--record FILE`` also writes the JSON summary there
-(``results/benchmarks/…``, which benchmarks/README.md quotes).
+with the command, machine and load (``benchmarks/record.py``; ``results/benchmarks/…``, which
+benchmarks/README.md quotes).
 
     .venv/bin/python benchmarks/cold_start.py [--runs 5] [--problem FILE] [--model FILE]
         [--warm-start FILE] [--record FILE]
@@ -41,6 +42,8 @@ import threading
 import time
 import urllib.request
 from pathlib import Path
+
+import record
 
 from gompst.config import REPO_ROOT
 
@@ -166,15 +169,41 @@ class Service:
         return health
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--problem", type=Path, default=PROBLEM)
-    parser.add_argument("--model", type=Path, default=None)
-    parser.add_argument("--warm-start", type=Path, default=None, help="the service's warm start")
-    parser.add_argument("--record", type=Path, default=None, help="also write the JSON here")
-    args = parser.parse_args()
-    load_before = os.getloadavg()
+PRESETS = ("jgomp", "gompst")
+
+
+def summarise(m: dict) -> dict:
+    """The JSON summary from the measurements ``m``: ``problem``, ``bare`` (interpreter start
+    walls), per preset ``fresh`` walls, ``imports`` rows, ``first_plan`` report and ``server``
+    (``first`` wall, ``walls``, ``computes``), the service's ``health`` and ``warm_start``."""
+    out: dict = {"python_start_s": _median(m["bare"]), "problem": m["problem"], "runs": m["runs"]}
+    for preset in PRESETS:
+        out[f"fresh_{preset}_s"] = _median(m["fresh"][preset])
+        out[f"imports_{preset}"] = m["imports"][preset]
+        out[f"first_plan_{preset}"] = m["first_plan"][preset]
+        server = m["server"][preset]
+        out[f"server_{preset}_first_s"] = server["first"]
+        out[f"server_{preset}_s"] = _median(server["walls"])
+        out[f"server_{preset}_compute_s"] = _median(server["computes"])
+    out["service_warm_start"] = m["warm_start"]
+    out["service"] = {k: m["health"][k] for k in ("served", "errors", "qps_compiled")}
+    out["gompst_model"] = m["model"]
+    return out
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--problem", type=Path, default=PROBLEM)
+    ap.add_argument("--model", type=Path, default=None)
+    ap.add_argument("--warm-start", type=Path, default=None, help="the service's warm start")
+    record.add_record_argument(ap, "cold_start")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    run = record.start()
     tmp = Path(tempfile.mkdtemp(prefix="gompst-cold-"))
     if args.model is not None:
         model, model_label = args.model.resolve(), str(args.model)
@@ -186,42 +215,42 @@ def main() -> None:
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
     )
-    print(f"load average before: {load_before[0]:.2f} (1 min)")
+    print(f"load average before: {run.load_before[0]:.2f} (1 min)")
     print(f"problem: {args.problem.name}; GOMP-ST model: {model_label}; runs: {args.runs}")
-    bare = [_timed([*python, "-c", "pass"])[0] for _ in range(args.runs)]
-    summary: dict = {"python_start_s": _median(bare), "problem": args.problem.name}
+    m: dict = {"problem": args.problem.name, "runs": args.runs, "model": model_label}
+    m["bare"] = bare = [_timed([*python, "-c", "pass"])[0] for _ in range(args.runs)]
     print(f"\nbare interpreter start (python -c pass): median {_median(bare):.3f} s")
 
     print("\n1. fresh `python -m gompst plan` process, wall time")
-    for preset in ("jgomp", "gompst"):
+    m["fresh"] = {}
+    for preset in PRESETS:
         out = tmp / f"{preset}.npz"
-        walls = [
+        m["fresh"][preset] = walls = [
             _timed([*python, "-m", "gompst", *plan_argv(preset, args.problem, model, out)])[0]
             for _ in range(args.runs)
         ]
-        summary[f"fresh_{preset}_s"] = _median(walls)
         print(
             f"  {preset:7s} median {_median(walls):.3f} s "
             f"(min {min(walls):.3f}, max {max(walls):.3f})"
         )
 
     print("\n2. import time of one fresh process (-X importtime, cumulative ms)")
-    for preset in ("jgomp", "gompst"):
+    m["imports"] = {}
+    for preset in PRESETS:
         argv = plan_argv(preset, args.problem, model, tmp / f"{preset}-imp.npz")
         _, proc = _timed([*python, "-X", "importtime", "-m", "gompst", *argv])
-        rows = import_breakdown(proc.stderr)
-        summary[f"imports_{preset}"] = rows
+        m["imports"][preset] = rows = import_breakdown(proc.stderr)
         print(f"  {preset}:")
         for row in rows:
             print(f"    {row['ms']:8.1f} ms  {'  ' * row['depth']}{row['module']}")
 
     print("\n3. first plan of one fresh process, phase by phase (s)")
-    for preset in ("jgomp", "gompst"):
+    m["first_plan"] = {}
+    for preset in PRESETS:
         extra = str(model) if preset == "gompst" else ""
         out = str(tmp / f"{preset}-phases.npz")
         _, proc = _timed([*python, "-c", PHASES, preset, str(args.problem), extra, out])
-        report = json.loads(proc.stdout.strip().splitlines()[-1])
-        summary[f"first_plan_{preset}"] = report
+        m["first_plan"][preset] = report = json.loads(proc.stdout.strip().splitlines()[-1])
         print(f"  {preset}:")
         for name, seconds in report["phases"].items():
             print(f"    {seconds:7.3f}  {name}")
@@ -235,8 +264,9 @@ def main() -> None:
 
     print("\n4. `gompst plan --server` (a fresh client process per request)")
     service = Service(args.warm_start)
-    summary["service_warm_start"] = None if args.warm_start is None else str(args.warm_start)
-    for preset in ("jgomp", "gompst"):
+    m["warm_start"] = None if args.warm_start is None else str(args.warm_start)
+    m["server"] = {}
+    for preset in PRESETS:
         cmd = [*python, "-m", "gompst", *plan_argv(preset, args.problem, model, tmp / "s.npz")]
         cmd += ["--server", service.url]
         first, proc = _timed(cmd)
@@ -245,23 +275,15 @@ def main() -> None:
             wall, proc = _timed(cmd)
             walls.append(wall)
             computes.append(json.loads(proc.stdout.strip().splitlines()[-1])["compute_time_s"])
-        summary[f"server_{preset}_first_s"] = first
-        summary[f"server_{preset}_s"] = _median(walls)
-        summary[f"server_{preset}_compute_s"] = _median(computes)
+        m["server"][preset] = {"first": first, "walls": walls, "computes": computes}
         print(
             f"  {preset:7s} first {first:.3f} s; after it median {_median(walls):.3f} s wall "
             f"(min {min(walls):.3f}), of which the service's plan {_median(computes):.3f} s"
         )
-    health = service.stop()
-    summary["service"] = {k: health[k] for k in ("served", "errors", "qps_compiled")}
-    load_after = os.getloadavg()
-    summary["load_average_before_after"] = [load_before[0], load_after[0]]
-    print(f"\nload average after: {load_after[0]:.2f} (1 min)")
-    if args.record is not None:
-        from gompst.io import atomic_write_json
-
-        atomic_write_json(args.record, {**summary, "command": " ".join(sys.argv)})
-    print(json.dumps(summary, sort_keys=True))
+    m["health"] = service.stop()
+    out = record.write_record(args.record, summarise(m), run)
+    print(f"\nload average after: {out['load_average']['after'][0]:.2f} (1 min)")
+    print(json.dumps(out, sort_keys=True))
 
 
 if __name__ == "__main__":

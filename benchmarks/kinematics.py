@@ -1,6 +1,7 @@
 """Timing of the robot-model layer (medians over repeats, one process, one thread).
 
-``python benchmarks/kinematics.py [--repeats 50]`` prints JSON with the median wall time of
+``python benchmarks/kinematics.py [--repeats 50] [--record FILE]`` prints JSON with the median
+wall time of
 
 - specific force + Jacobian for 100 waypoints (goal ≤ 2 ms);
 - all collision distances + gradients for 100 waypoints of the 0.9 m transport problem with the
@@ -8,16 +9,17 @@
 - one IK solve from a near seed (the cell's 125 Hz use; goal ≤ ~2 ms) and from ``home_q``.
 
 The waypoints are the straight joint-space line from start to goal plus seeded noise.
+``--record`` writes the summary with the command, machine and load (``benchmarks/record.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 
 import numpy as np
+import record
 from omegaconf import OmegaConf
 
 from gompst.config import REPO_ROOT, compose_params
@@ -27,20 +29,61 @@ from gompst.robot.model import load_robot_from_params
 from gompst.robot.specific_force import specific_force_jacobian
 
 
-def _median_ms(fn, repeats: int) -> float:
+def _samples(fn, repeats: int) -> list[float]:
     fn()  # warm-up
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times) * 1e3)
+    return times
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=50)
-    args = parser.parse_args()
+#: The timed quantities, in the order measured.
+TIMED = (
+    "specific_force_jacobian_100",
+    "collision_distances_gradients_100",
+    "collision_distances_gradients_100_all_exact",
+    "collision_distances_100",
+    "ik_near_seed",
+    "ik_from_home",
+)
+
+
+def summarise(
+    samples: dict[str, list[float]],
+    *,
+    waypoints: int,
+    repeats: int,
+    pairs: int,
+    broad_phase_m: float,
+    exact_fraction: float,
+) -> dict:
+    """The JSON summary: the set-up and, per quantity of :data:`TIMED`, the median of its
+    ``samples`` (wall seconds of each repeat) in ms as ``<name>_ms``."""
+    out: dict = {
+        "waypoints": waypoints,
+        "repeats": repeats,
+        "collision_pairs": pairs,
+        "broad_phase_m": broad_phase_m,
+        "collision_exact_fraction_default": exact_fraction,
+    }
+    for name in TIMED:
+        out[f"{name}_ms"] = float(np.median(samples[name]) * 1e3)
+        out[f"{name}_repeats"] = len(samples[name])
+    return out
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=50)
+    record.add_record_argument(ap, "kinematics")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    run = record.start()
     params = OmegaConf.create(compose_params())
     robot = load_robot_from_params(params)
     problem = next(p for p in load_problem_set(params, REPO_ROOT) if p.name == "transport_0.9m")
@@ -53,27 +96,27 @@ def main() -> int:
     qdd = rng.uniform(-8.0, 8.0, q.shape)
     data = robot.new_data()
 
-    results = {
-        "machine": f"{platform.processor() or platform.machine()}, "
-        f"{platform.python_implementation()} {platform.python_version()}"
-    }
-    results["specific_force_jacobian_100_ms"] = _median_ms(
+    samples: dict[str, list[float]] = {}
+    samples["specific_force_jacobian_100"] = _samples(
         lambda: specific_force_jacobian(robot, q, qd, qdd, data), args.repeats
     )
     fast = problem.collision_model(robot, 1.5)
     exact = problem.collision_model(robot, 1.5, broad_phase_m=np.inf)
-    results["collision_pairs"] = fast.n_pairs
     d_fast = fast.distances_batch(q)
-    results["collision_exact_fraction_default"] = float(np.mean(d_fast <= fast.broad_phase_m))
-    results["collision_distances_gradients_100_ms"] = _median_ms(
+    facts = {
+        "waypoints": len(q),
+        "repeats": args.repeats,
+        "pairs": fast.n_pairs,
+        "broad_phase_m": float(fast.broad_phase_m),
+        "exact_fraction": float(np.mean(d_fast <= fast.broad_phase_m)),
+    }
+    samples["collision_distances_gradients_100"] = _samples(
         lambda: fast.distances_and_gradients_batch(q), args.repeats
     )
-    results["collision_distances_gradients_100_all_exact_ms"] = _median_ms(
+    samples["collision_distances_gradients_100_all_exact"] = _samples(
         lambda: exact.distances_and_gradients_batch(q), args.repeats
     )
-    results["collision_distances_100_ms"] = _median_ms(
-        lambda: fast.distances_batch(q), args.repeats
-    )
+    samples["collision_distances_100"] = _samples(lambda: fast.distances_batch(q), args.repeats)
     targets = [robot.tool_pose(qk, data) for qk in q]
     seeds = q + rng.normal(0.0, 0.01, q.shape)  # one 8 ms control step of motion, roughly
     k = iter(range(10**9))
@@ -82,18 +125,15 @@ def main() -> int:
         i = next(k) % len(q)
         solve_ik(robot, targets[i], seeds[i], free_axis_rotation=True, data=data)
 
-    results["ik_near_seed_ms"] = _median_ms(near, max(args.repeats, 200))
+    samples["ik_near_seed"] = _samples(near, max(args.repeats, 200))
 
     def far():
         i = next(k) % len(q)
         solve_ik(robot, targets[i], robot.home_q, free_axis_rotation=True, data=data)
 
-    results["ik_from_home_ms"] = _median_ms(far, max(args.repeats, 100))
-    print(
-        json.dumps(
-            {k_: round(v, 3) if isinstance(v, float) else v for k_, v in results.items()}, indent=1
-        )
-    )
+    samples["ik_from_home"] = _samples(far, max(args.repeats, 100))
+    results = record.write_record(args.record, summarise(samples, **facts), run)
+    print(json.dumps(results, indent=1))
     return 0
 
 

@@ -17,7 +17,9 @@ above 5 m/s² mean lateral specific force). The summary's ``gompst_model`` says 
 ``data/<regime>/models/analytic/analytic.json`` if present, else the datasheet model.
 
     .venv/bin/python benchmarks/planner.py [--repeats 3] [--mass 1.5] [--d-safe 0.5 0.05]
-        [--presets gompst] [--scaled-estimate]
+        [--presets gompst] [--scaled-estimate] [--record FILE]
+
+``--record`` also writes the summary with the command, machine and load (``benchmarks/record.py``).
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import platform
 import statistics
 import sys
 import tempfile
@@ -33,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import record
 
 from gompst.config import REPO_ROOT, load_params, settings
 from gompst.planner import PlannerSettings, PlanRequest, plan
@@ -74,7 +76,46 @@ def synthetic_shear_model(path: Path, h: int = 6, threshold: float = 5.0) -> Pat
     return path
 
 
-def main() -> None:
+def summarise(rows: list[dict], cold_first_s: float) -> dict:
+    """One preset's figures from its warm plans' ``rows`` (``problem``, ``feasible``,
+    ``motion_time_s``, ``compute_s``, ``qp_solves`` and the plan's ``qp_s``, ``linearise_s``,
+    ``compile_s``) and its first (cold) plan's time."""
+    times = np.array([r["compute_s"] for r in rows])
+    solves = np.array([r["qp_solves"] for r in rows])
+    qp_s = sum(r.get("qp_s", 0.0) for r in rows)  # the uod-toppra presets solve no QP
+    lin_s = sum(r.get("linearise_s", 0.0) for r in rows)
+    comp_s = sum(r.get("compile_s", 0.0) for r in rows)
+    total = float(times.sum())
+    motion = {r["problem"]: r["motion_time_s"] for r in rows[: len(PROBLEMS)]}
+    return {
+        "plans": len(rows),
+        "median_plan_s": float(np.median(times)),
+        "p90_plan_s": float(np.percentile(times, 90)),
+        "cold_first_plan_s": cold_first_s,
+        "qp_solves_per_plan_median": float(np.median(solves)),
+        "time_per_qp_solve_ms": 1e3 * qp_s / max(int(solves.sum()), 1),
+        "share_qp": qp_s / total,
+        "share_linearise": lin_s / total,
+        "share_compile": comp_s / total,
+        "share_other": max(0.0, 1 - (qp_s + lin_s + comp_s) / total),
+        "motion_time_s": motion,
+        "motion_time_mean_s": statistics.mean(v for v in motion.values() if v)
+        if any(motion.values())
+        else None,
+        "all_feasible": all(r["feasible"] for r in rows),
+    }
+
+
+def runs(presets: list[str], d_safes: list[float]) -> list[tuple[str, str, float | None]]:
+    """(label, preset, d_safe) of each configuration timed: GOMP-ST once per ``d_safes``."""
+    return [
+        (f"gompst d_safe={d:g}" if preset == "gompst" else preset, preset, d)
+        for preset in presets
+        for d in (d_safes if preset == "gompst" else [None])
+    ]
+
+
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--regime", default="headline", help="cell regime whose models to use")
@@ -87,7 +128,13 @@ def main() -> None:
         action="store_true",
         help="start constrained searches at the time-scaled J-GOMP estimate (docs/planner.md)",
     )
-    args = ap.parse_args()
+    record.add_record_argument(ap, "planner")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    run = record.start()
 
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     planner = settings(params, "planner", PlannerSettings)
@@ -106,11 +153,16 @@ def main() -> None:
         model_label = "synthetic shear network (h=6)"
     analytic = REPO_ROOT / params.paths.analytic / "analytic.json"
     analytic = analytic if analytic.is_file() else None
-    models = {"gompst": gompst_model, "gompfit-unimodal": analytic, "gompfit-multimodal": analytic}
+    models = {
+        "gompst": gompst_model,
+        "gompfit-unimodal": analytic,
+        "gompfit-multimodal": analytic,
+        "uod-toppra-multimodal": analytic,
+    }
 
     cache = QPCache(max_entries=64)
     summary: dict = {
-        "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
+        "regime": args.regime,
         "repeats": args.repeats,
         "mass_kg": args.mass,
         "d_safe": args.d_safe,
@@ -119,12 +171,7 @@ def main() -> None:
         "analytic_model": str(analytic) if analytic else "datasheet",
         "presets": {},
     }
-    runs = [
-        (f"gompst d_safe={d:g}" if preset == "gompst" else preset, preset, d)
-        for preset in args.presets
-        for d in (args.d_safe if preset == "gompst" else [None])
-    ]
-    for label, preset, d_safe in runs:
+    for label, preset, d_safe in runs(args.presets, args.d_safe):
         rows = []
         cold_first = None
         for rep in range(args.repeats + 1):
@@ -157,25 +204,7 @@ def main() -> None:
                     f"tried={res.tried_horizons}",
                     file=sys.stderr,
                 )
-        times = np.array([r["compute_s"] for r in rows])
-        solves = np.array([r["qp_solves"] for r in rows])
-        qp_s = sum(r["qp_s"] for r in rows)
-        lin_s = sum(r["linearise_s"] for r in rows)
-        comp_s = sum(r["compile_s"] for r in rows)
-        total = float(times.sum())
-        summary["presets"][label] = {
-            "median_plan_s": float(np.median(times)),
-            "p90_plan_s": float(np.percentile(times, 90)),
-            "cold_first_plan_s": cold_first,
-            "qp_solves_per_plan_median": float(np.median(solves)),
-            "time_per_qp_solve_ms": 1e3 * qp_s / max(int(solves.sum()), 1),
-            "share_qp": qp_s / total,
-            "share_linearise": lin_s / total,
-            "share_compile": comp_s / total,
-            "share_other": max(0.0, 1 - (qp_s + lin_s + comp_s) / total),
-            "motion_time_s": {r["problem"]: r["motion_time_s"] for r in rows[: len(PROBLEMS)]},
-            "all_feasible": all(r["feasible"] for r in rows),
-        }
+        summary["presets"][label] = summarise(rows, cold_first)
     summary["compiled_structures"] = len(cache)
     for preset, s in summary["presets"].items():
         print(
@@ -183,9 +212,9 @@ def main() -> None:
             f"cold {s['cold_first_plan_s']:.2f} s  QPs/plan {s['qp_solves_per_plan_median']:.0f}  "
             f"{s['time_per_qp_solve_ms']:.1f} ms/QP  qp {100 * s['share_qp']:.0f}% "
             f"lin {100 * s['share_linearise']:.0f}% other {100 * s['share_other']:.0f}%  "
-            f"T {statistics.mean(v for v in s['motion_time_s'].values() if v):.3f} s"
+            f"T {s['motion_time_mean_s'] or float('nan'):.3f} s"
         )
-    print(json.dumps(summary, sort_keys=True))
+    print(json.dumps(record.write_record(args.record, summary, run), sort_keys=True))
 
 
 if __name__ == "__main__":

@@ -30,7 +30,9 @@ time per plan (median, p90, max), QP solves per plan, plans over the goal, and t
 ``warm_start`` with both columns.
 
     .venv/bin/python benchmarks/planner_table.py [--repeats 2] [--goal 1.0] [--regime paper]
-        [--compare-waypoint-collision] [--warm-start [FILE]]
+        [--compare-waypoint-collision] [--warm-start [FILE]] [--record FILE]
+
+``--record`` also writes the summary with the command, machine and load (``benchmarks/record.py``).
 """
 
 from __future__ import annotations
@@ -38,11 +40,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import platform
 import sys
 import time
 
 import numpy as np
+import record
 
 from gompst.config import REPO_ROOT, load_params, settings
 from gompst.experiments.cases import build_cases, model_path, problem_path
@@ -75,10 +77,12 @@ def _stats(rows: list[dict], goal_s: float) -> dict:
     }
 
 
-def _workload(cases, masses, problems, robot, planner, params, args, warm_start=None) -> list[dict]:
+def _workload(
+    cases, masses, problems, robot, planner, params, args, warm_start=None, passes=None
+) -> list[dict]:
     """One cold and ``args.repeats`` warm passes of every case with ``planner`` (and the learned
     ``warm_start``, if given); a row per warm plan (compute time, QPs, motion time, peak jerk /
-    limit, clearance on the 1 ms stream)."""
+    limit, clearance on the 1 ms stream). Each pass's wall time is appended to ``passes``."""
     cache = QPCache(max_entries=64)
     models = {}
     rows: list[dict] = []
@@ -130,9 +134,12 @@ def _workload(cases, masses, problems, robot, planner, params, args, warm_start=
                     c = measure_clearance(models[key], tr.q, tr.qd, tr.qdd, tr.t_step_s, 1e-3)
                     row["clearance_1ms_m"] = None if c is None else c.distance_m
                 rows.append(row)
+        wall_pass = time.perf_counter() - t_pass
+        if passes is not None:
+            passes.append({"run": label, "pass": rep, "plans": len(cases), "wall_s": wall_pass})
         print(
             f"[{label}] pass {rep} ({'cold' if rep == 0 else 'warm'}): {len(cases)} plans in "
-            f"{time.perf_counter() - t_pass:.1f} s",
+            f"{wall_pass:.1f} s",
             file=sys.stderr,
         )
     return rows
@@ -241,7 +248,54 @@ def _compare_warm(runs: dict[str, list[dict]], goal_s: float) -> dict:
     return out
 
 
-def main() -> None:
+def summarise(runs: dict[str, list[dict]], repeats: int, goal_s: float) -> dict:
+    """The JSON summary of the workload's ``runs`` (rows of :func:`_workload` under
+    ``configured``, and ``waypoints`` / ``warm`` when those were run), printing its tables:
+    ``presets`` per method and GOMP-ST column, ``over_goal_cases``, ``waypoint_collision``,
+    ``warm_start``."""
+    rows = runs["configured"]
+    summary: dict = {"repeats": repeats, "goal_s": goal_s, "presets": {}}
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(r["method"], []).append(r)
+    for r in rows:
+        if r["method"] == "gompst":
+            groups.setdefault(r["column"], []).append(r)
+    print(f"Table 1 plans, {repeats} warm passes; goal {goal_s:g} s per plan")
+    print(
+        f"{'method / column':24s} plans  median    p90    max  over goal  QPs/plan  motion  "
+        "peak jerk / limit (TOPP-RA unsmoothed)"
+    )
+    for name, group in groups.items():
+        s = _stats(group, goal_s)
+        summary["presets"][name] = s
+        print(
+            f"{name:24s} {s['plans']:5d} {s['median_plan_s']:6.3f} s {s['p90_plan_s']:6.3f} "
+            f"{s['max_plan_s']:6.3f} {s['over_goal']:6d}     {s['qp_solves_per_plan_median']:5.0f}"
+            f"  {s['motion_time_median_s']:5.3f} s  {s['peak_jerk_ratio_max']:5.3f}"
+            + (
+                f" ({s['raw_peak_jerk_ratio_max']:.2f})"
+                if np.isfinite(s["raw_peak_jerk_ratio_max"])
+                else ""
+            )
+            + ("" if s["all_feasible"] else "  (not all feasible)")
+        )
+    per_case: dict[str, list[float]] = {}
+    for r in rows:
+        per_case.setdefault(r["case"], []).append(r["compute_s"])
+    slow = {case: float(np.median(t)) for case, t in per_case.items() if max(t) > goal_s}
+    summary["over_goal_cases"] = slow
+    for case in sorted(slow, key=lambda c: -slow[c]):
+        times = ", ".join(f"{t:.3f}" for t in per_case[case])
+        print(f"over {goal_s:g} s in some pass: {case}  ({times} s)")
+    if "waypoints" in runs:
+        summary["waypoint_collision"] = _compare(runs)
+    if "warm" in runs:
+        summary["warm_start"] = _compare_warm(runs, goal_s)
+    return summary
+
+
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2, help="warm passes after the cold one")
     ap.add_argument("--goal", type=float, default=1.0, help="compute-time goal per plan (s)")
@@ -259,13 +313,13 @@ def main() -> None:
         help="also run it with the learned warm start (FILE; default data/<regime>/warmstart/"
         "model.pt)",
     )
-    ap.add_argument(
-        "--record",
-        default=None,
-        help="also write the JSON summary to this file (e.g. results/benchmarks/NAME.json, "
-        "which benchmarks/README.md quotes)",
-    )
-    args = ap.parse_args()
+    record.add_record_argument(ap, "planner_table")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    run = record.start()
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     experiment = build_cases(params)
     cases, masses = experiment.table_plans, experiment.masses_kg
@@ -278,10 +332,12 @@ def main() -> None:
     configured = settings(params, "planner", PlannerSettings)
     problems = {c.problem: load_problem(problem_path(params, c.problem)) for c in cases}
     runs: dict[str, list[dict]] = {}
+    passes: list[dict] = []
+    common = (cases, masses, problems, robot)
     if args.compare_waypoint_collision:
         waypoints_only = dataclasses.replace(configured, collision_check_period_s=None)
-        runs["waypoints"] = _workload(cases, masses, problems, robot, waypoints_only, params, args)
-    runs["configured"] = _workload(cases, masses, problems, robot, configured, params, args)
+        runs["waypoints"] = _workload(*common, waypoints_only, params, args, passes=passes)
+    runs["configured"] = _workload(*common, configured, params, args, passes=passes)
     if args.warm_start is not None:
         from gompst.config import get
         from gompst.planner.warmstart import LearnedWarmStart
@@ -290,56 +346,11 @@ def main() -> None:
         if path == "default":
             path = REPO_ROOT / get(params, "paths.warmstart", str) / "model.pt"
         warm = LearnedWarmStart.load(path)
-        runs["warm"] = _workload(cases, masses, problems, robot, configured, params, args, warm)
-    rows = runs["configured"]
-    summary: dict = {
-        "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
-        "repeats": args.repeats,
-        "goal_s": args.goal,
-        "presets": {},
-    }
-    groups: dict[str, list[dict]] = {}
-    for r in rows:
-        groups.setdefault(r["method"], []).append(r)
-    for r in rows:
-        if r["method"] == "gompst":
-            groups.setdefault(r["column"], []).append(r)
-    print(f"Table 1 plans, {args.repeats} warm passes; goal {args.goal:g} s per plan")
-    print(
-        f"{'method / column':24s} plans  median    p90    max  over goal  QPs/plan  motion  "
-        "peak jerk / limit (TOPP-RA unsmoothed)"
-    )
-    for name, group in groups.items():
-        s = _stats(group, args.goal)
-        summary["presets"][name] = s
-        print(
-            f"{name:24s} {s['plans']:5d} {s['median_plan_s']:6.3f} s {s['p90_plan_s']:6.3f} "
-            f"{s['max_plan_s']:6.3f} {s['over_goal']:6d}     {s['qp_solves_per_plan_median']:5.0f}"
-            f"  {s['motion_time_median_s']:5.3f} s  {s['peak_jerk_ratio_max']:5.3f}"
-            + (
-                f" ({s['raw_peak_jerk_ratio_max']:.2f})"
-                if np.isfinite(s["raw_peak_jerk_ratio_max"])
-                else ""
-            )
-            + ("" if s["all_feasible"] else "  (not all feasible)")
-        )
-    per_case: dict[str, list[float]] = {}
-    for r in rows:
-        per_case.setdefault(r["case"], []).append(r["compute_s"])
-    slow = {case: float(np.median(t)) for case, t in per_case.items() if max(t) > args.goal}
-    summary["over_goal_cases"] = slow
-    for case in sorted(slow, key=lambda c: -slow[c]):
-        times = ", ".join(f"{t:.3f}" for t in per_case[case])
-        print(f"over {args.goal:g} s in some pass: {case}  ({times} s)")
-    if args.compare_waypoint_collision:
-        summary["waypoint_collision"] = _compare(runs)
-    if args.warm_start is not None:
-        summary["warm_start"] = _compare_warm(runs, args.goal)
-    if args.record:
-        from gompst.io import atomic_write_json
-
-        atomic_write_json(args.record, {**summary, "command": " ".join(sys.argv)})
-    print(json.dumps(summary, sort_keys=True))
+        runs["warm"] = _workload(*common, configured, params, args, warm, passes=passes)
+    summary = summarise(runs, args.repeats, args.goal)
+    summary["regime"] = args.regime
+    summary["passes"] = passes
+    print(json.dumps(record.write_record(args.record, summary, run), sort_keys=True))
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Scaling of the batch seam: the tiny experiment's collection and evaluation on 1 and 2 local
 workers and on a two-node Ray cluster started on this machine (one CPU per node).
 
-    python benchmarks/scaling.py [--repeats 3] [--lifts-per-walk N]
+    python benchmarks/scaling.py [--repeats 3] [--lifts-per-walk N] [--record FILE]
 
 The work is the tiny experiment's (paper regime): its boundary search (2 masses x 2 angles on a
 6 x 6 grid, whole walks unless ``--lifts-per-walk``) and the execution of J-GOMP's trajectories
@@ -12,6 +12,7 @@ configuration, the median wall time (worker start-up included, as a stage sees i
 trials/s and the ratio to one local worker, then a JSON summary as the last line. The Ray
 cluster (``ray start --head --block`` and a second ``ray start --address=... --block``) is
 stopped at the end, also on error, by terminating the processes this script started.
+``--record`` also writes the summary with the command, machine and load (``benchmarks/record.py``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -29,6 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import record
 from omegaconf import OmegaConf
 
 from gompst.cell.collection import CellLift
@@ -62,13 +65,17 @@ def free_port() -> int:
 
 class LocalCluster:
     """``ray start --head --num-cpus=1`` and one more ``ray start --address=... --num-cpus=1`` on
-    this machine, in the foreground (``--block``) so that stopping them stops exactly them."""
+    this machine, in the foreground (``--block``) so that stopping them stops exactly them. Ray
+    2.61 starts clusters with token authentication: unless ``RAY_AUTH_TOKEN`` is set, a fresh
+    token for this cluster alone is put in this process's environment (which the nodes inherit)
+    while the cluster runs."""
 
     def __init__(self, temp_dir: Path) -> None:
         self.port = free_port()
         self.address = f"127.0.0.1:{self.port}"
         self.temp_dir = temp_dir
         self.procs: list[subprocess.Popen] = []
+        self._own_token = False
 
     def _start(self, *args: str) -> None:
         ray_cli = str(Path(sys.executable).parent / "ray")
@@ -81,6 +88,9 @@ class LocalCluster:
     def __enter__(self) -> LocalCluster:
         import ray
 
+        if not os.environ.get("RAY_AUTH_TOKEN"):
+            os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(32)
+            self._own_token = True
         self._start(
             "--head",
             f"--port={self.port}",
@@ -122,6 +132,8 @@ class LocalCluster:
                 except subprocess.TimeoutExpired:
                     os.killpg(proc.pid, signal.SIGKILL)
                     proc.wait()
+        if self._own_token:
+            os.environ.pop("RAY_AUTH_TOKEN", None)
 
 
 def run_once(params: dict, backend: Backend, tasks: list, root: Path) -> dict:
@@ -144,11 +156,56 @@ def run_once(params: dict, backend: Backend, tasks: list, root: Path) -> dict:
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--lifts-per-walk", type=int, default=None, help="default: whole walks")
-    args = parser.parse_args()
+def summarise(results: dict[str, list[dict]], repeats: int) -> dict:
+    """Per configuration of ``results`` (its runs' ``collect_s``, ``evaluate_s``, ``lifts``,
+    ``trials``): median wall times, rates and the ratio to the first configuration (one local
+    worker); prints the table."""
+    reference = next(iter(results.values()))[0]
+    summary: dict = {
+        "repeats": repeats,
+        "lifts": reference["lifts"],
+        "trials": reference["trials"],
+        "trials_per_case": TRIALS,
+        "configs": {},
+    }
+    base = None
+    print(f"{reference['lifts']} lifts, {reference['trials']} trials; medians of {repeats}")
+    print(
+        f"{'configuration':<24}{'collect s':>10}{'lifts/s':>9}{'ratio':>7}"
+        f"{'evaluate s':>12}{'trials/s':>10}{'ratio':>7}"
+    )
+    for name, runs in results.items():
+        c = statistics.median(r["collect_s"] for r in runs)
+        e = statistics.median(r["evaluate_s"] for r in runs)
+        lps, tps = reference["lifts"] / c, reference["trials"] / e
+        base = base or (lps, tps)
+        summary["configs"][name] = {
+            "collect_s": c,
+            "lifts_per_s": lps,
+            "collect_ratio": lps / base[0],
+            "evaluate_s": e,
+            "trials_per_s": tps,
+            "evaluate_ratio": tps / base[1],
+            "runs": [{"collect_s": r["collect_s"], "evaluate_s": r["evaluate_s"]} for r in runs],
+        }
+        print(
+            f"{name:<24}{c:>10.1f}{lps:>9.2f}{lps / base[0]:>7.2f}"
+            f"{e:>12.1f}{tps:>10.2f}{tps / base[1]:>7.2f}"
+        )
+    return summary
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--lifts-per-walk", type=int, default=None, help="default: whole walks")
+    record.add_record_argument(ap, "scaling")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    started = record.start()
     params = tiny_params(args.lifts_per_walk)
     cfg = OmegaConf.create(params)
     work = Path(tempfile.mkdtemp(prefix="gompst-scaling-"))
@@ -156,7 +213,6 @@ def main() -> None:
     jgomp = [p for p in cases.table_plans if p.variant.method == "jgomp"]
     plans = plan_all(jgomp, cfg, work / "plans", work / "plans", 1.7, workers=1)
     tasks = evaluation_tasks([e for e in cases.evaluations if e.variant.method == "jgomp"], plans)
-    load = os.getloadavg()
     results: dict[str, list[dict]] = {}
     try:
         with LocalCluster(Path(tempfile.mkdtemp(prefix="gompst-ray-"))) as cluster:
@@ -186,40 +242,11 @@ def main() -> None:
                 reference["trial_table"],
             ):
                 raise SystemExit(f"{name}: results differ from one local worker")
-    summary = {
-        "machine": f"{os.cpu_count()} CPUs",
-        "loadavg_before": load,
-        "loadavg_after": os.getloadavg(),
-        "repeats": args.repeats,
-        "lifts": reference["lifts"],
-        "trials": reference["trials"],
-        "configs": {},
-    }
-    base = None
-    print(f"{reference['lifts']} lifts, {reference['trials']} trials; medians of {args.repeats}")
-    print(
-        f"{'configuration':<24}{'collect s':>10}{'lifts/s':>9}{'ratio':>7}"
-        f"{'evaluate s':>12}{'trials/s':>10}{'ratio':>7}"
-    )
-    for name, runs in results.items():
-        c = statistics.median(r["collect_s"] for r in runs)
-        e = statistics.median(r["evaluate_s"] for r in runs)
-        lps, tps = reference["lifts"] / c, reference["trials"] / e
-        base = base or (lps, tps)
-        summary["configs"][name] = {
-            "collect_s": round(c, 2),
-            "lifts_per_s": round(lps, 3),
-            "collect_ratio": round(lps / base[0], 2),
-            "evaluate_s": round(e, 2),
-            "trials_per_s": round(tps, 3),
-            "evaluate_ratio": round(tps / base[1], 2),
-        }
-        print(
-            f"{name:<24}{c:>10.1f}{lps:>9.2f}{lps / base[0]:>7.2f}"
-            f"{e:>12.1f}{tps:>10.2f}{tps / base[1]:>7.2f}"
-        )
-    print(f"load average before {load[0]:.2f}, after {os.getloadavg()[0]:.2f}")
-    print(json.dumps(summary))
+    summary = summarise(results, args.repeats)
+    out = record.write_record(args.record, summary, started)
+    load = out["load_average"]
+    print(f"load average before {load['before'][0]:.2f}, after {load['after'][0]:.2f}")
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

@@ -9,18 +9,20 @@ Per set: compute time per plan (median, p90, max), QP solves per plan, plans ove
 many warm-started motions were shorter, equal or longer than the cold ones (longer or a lost plan
 would be a defect: listed). Last stdout line: the JSON summary.
 
-    .venv/bin/python benchmarks/warm_start.py [--regime paper] [--train-sample 40]
+    .venv/bin/python benchmarks/warm_start.py [--regime paper] [--train-sample 40] [--record FILE]
+
+``--record`` also writes the summary with the command, machine and load (``benchmarks/record.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
 import time
 
 import numpy as np
+import record
 
 from gompst.config import REPO_ROOT, get, load_params, settings
 from gompst.experiments.cases import Variant, model_path
@@ -57,19 +59,59 @@ def _summary(rows: list[dict], goal_s: float) -> dict:
     }
 
 
-def main() -> None:
+def summarise(results: dict[str, dict[str, list[dict]]], goal_s: float) -> dict:
+    """Per set of ``results`` (``held_back``, ``training``: the ``cold`` and ``warm`` rows of
+    :func:`_row`, request by request): both columns' figures and how many warm-started motions
+    were shorter, equal or longer; prints the table."""
+    summary: dict = {"sets": {}}
+    print(
+        f"{'set':10s} {'plans':>5s} {'median s':>16s} {'p90 s':>16s} {'max s':>16s} "
+        f"{'QPs/plan':>12s} {'over goal':>10s} {'shorter/equal/longer':>22s} {'used':>6s}"
+    )
+    for name, cols in results.items():
+        a, b = _summary(cols["cold"], goal_s), _summary(cols["warm"], goal_s)
+        pairs = [
+            (c["motion_s"], w["motion_s"])
+            for c, w in zip(cols["cold"], cols["warm"], strict=True)
+            if c["feasible"] and w["feasible"]
+        ]
+        shorter = sum(w < c - 1e-9 for c, w in pairs)
+        longer = sum(w > c + 1e-9 for c, w in pairs)
+        used = sum(r["used"] for r in cols["warm"])
+        summary["sets"][name] = {
+            "cold": a,
+            "warm": b,
+            "motion_shorter": shorter,
+            "motion_equal": len(pairs) - shorter - longer,
+            "motion_longer": longer,
+            "warm_used": used,
+        }
+        if not a["plans"]:
+            continue
+        print(
+            f"{name:10s} {a['plans']:5d} {a['median_plan_s']:6.3f} -> {b['median_plan_s']:6.3f} "
+            f"{a['p90_plan_s']:6.3f} -> {b['p90_plan_s']:6.3f} "
+            f"{a['max_plan_s']:6.3f} -> {b['max_plan_s']:6.3f} "
+            f"{a['qp_solves_per_plan_median']:4.0f} -> {b['qp_solves_per_plan_median']:4.0f} "
+            f"{a['over_goal']:4d} -> {b['over_goal']:<3d} "
+            f"{shorter:>10d}/{len(pairs) - shorter - longer}/{longer:<5d} {used:4d}"
+        )
+    return summary
+
+
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--regime", default="headline")
     ap.add_argument("--model", default=None, help="warm-start file (default: the stage's)")
     ap.add_argument("--train-sample", type=int, default=40, help="training requests also run")
     ap.add_argument("--goal", type=float, default=1.0, help="compute-time goal per plan (s)")
-    ap.add_argument(
-        "--record",
-        default=None,
-        help="also write the JSON summary to this file (e.g. results/benchmarks/NAME.json, "
-        "which benchmarks/README.md quotes)",
-    )
-    args = ap.parse_args()
+    record.add_record_argument(ap, "warm_start_<regime>")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    run = record.start()
     params = load_params(REPO_ROOT / "params.yaml", regime=args.regime)
     path = args.model or REPO_ROOT / get(params, "paths.warmstart", str) / "model.pt"
     warm_start = LearnedWarmStart.load(path)
@@ -115,52 +157,11 @@ def main() -> None:
                     f"{name} request {r.index}: cold {c['motion_s']}, warm {w['motion_s']}"
                 )
         results[name] = cols
-    summary: dict = {
-        "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
-        "model": str(path),
-        "sets": {},
-        "lengthened_or_lost": changed,
-    }
     print(f"learned warm start {path}; compute per plan, warm process")
-    print(
-        f"{'set':10s} {'plans':>5s} {'median s':>16s} {'p90 s':>16s} {'max s':>16s} "
-        f"{'QPs/plan':>12s} {'over goal':>10s} {'shorter/equal/longer':>22s} {'used':>6s}"
-    )
-    for name, cols in results.items():
-        a, b = _summary(cols["cold"], args.goal), _summary(cols["warm"], args.goal)
-        pairs = [
-            (c["motion_s"], w["motion_s"])
-            for c, w in zip(cols["cold"], cols["warm"], strict=True)
-            if c["feasible"] and w["feasible"]
-        ]
-        shorter = sum(w < c - 1e-9 for c, w in pairs)
-        longer = sum(w > c + 1e-9 for c, w in pairs)
-        used = sum(r["used"] for r in cols["warm"])
-        summary["sets"][name] = {
-            "cold": a,
-            "warm": b,
-            "motion_shorter": shorter,
-            "motion_equal": len(pairs) - shorter - longer,
-            "motion_longer": longer,
-            "warm_used": used,
-        }
-        if not a["plans"]:
-            continue
-        print(
-            f"{name:10s} {a['plans']:5d} {a['median_plan_s']:6.3f} -> {b['median_plan_s']:6.3f} "
-            f"{a['p90_plan_s']:6.3f} -> {b['p90_plan_s']:6.3f} "
-            f"{a['max_plan_s']:6.3f} -> {b['max_plan_s']:6.3f} "
-            f"{a['qp_solves_per_plan_median']:4.0f} -> {b['qp_solves_per_plan_median']:4.0f} "
-            f"{a['over_goal']:4d} -> {b['over_goal']:<3d} "
-            f"{shorter:>10d}/{len(pairs) - shorter - longer}/{longer:<5d} {used:4d}"
-        )
+    summary = {"model": str(path), **summarise(results, args.goal), "lengthened_or_lost": changed}
     for line in changed:
         print(f"warm start lengthened or lost a plan: {line}")
-    if args.record:
-        from gompst.io import atomic_write_json
-
-        atomic_write_json(args.record, {**summary, "command": " ".join(sys.argv)})
-    print(json.dumps(summary, sort_keys=True))
+    print(json.dumps(record.write_record(args.record, summary, run), sort_keys=True))
 
 
 if __name__ == "__main__":

@@ -17,7 +17,9 @@ and raw-log files (the ten classes of issue 20), each run once and classified as
 ``--base`` exports that commit (``git archive``) to a temporary folder and runs this same script
 against its ``src`` (``PYTHONPATH``), so both sides face the same corpus. Cases are generated
 from a fixed seed (``--seed``). Prints one line per case with ``--verbose``, then the counts per
-class and in total, and a JSON summary as the last line. Runs in-process (the CLI through
+class and in total, and a JSON summary as the last line (``--record FILE`` also writes it, with
+every case's verdict, the command, machine and load: ``benchmarks/record.py``; with ``--base``
+the child run against the old tree writes it). Runs in-process (the CLI through
 ``gompst.cli.main``), a few minutes; not one of ``make bench``'s scripts.
 """
 
@@ -43,6 +45,11 @@ import numpy as np
 import yaml
 
 REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "benchmarks"))
+import record  # noqa: E402  (benchmarks/record.py)
+
+#: Every verdict, in the order the README's table gives them.
+VERDICTS = ("clean", "accepted", "unclear", "wrongly rejected", "traceback", "hang", "silent")
 PROBLEM_NAME = "transport_0.9m.yaml"
 
 
@@ -679,7 +686,6 @@ def classify(case: Case, outcome: Outcome) -> str:
 
 def run_corpus(seed: int, timeout: float, verbose: bool) -> dict:
     cases = corpus(np.random.default_rng(seed))
-    per_class: dict[int, Counter] = {}
     results = []
     for case in cases:
         with tempfile.TemporaryDirectory() as name:
@@ -694,45 +700,66 @@ def run_corpus(seed: int, timeout: float, verbose: bool) -> dict:
                 outcome = Outcome("traceback", f"{type(exc).__name__}: {str(exc)[:140]}")
             elapsed = time.perf_counter() - start
         verdict = classify(case, outcome)
-        per_class.setdefault(case.klass, Counter())[verdict] += 1
+        detail = outcome.detail.replace(str(tmp), "<tmp>")
         results.append({"class": case.klass, "case": case.name, "verdict": verdict,
-                        "detail": outcome.detail, "s": round(elapsed, 2)})  # fmt: skip
+                        "detail": detail, "s": round(elapsed, 2)})  # fmt: skip
         if verbose:
             print(f"{case.klass:>2} {verdict:<16} {elapsed:6.2f}s {case.name}: {outcome.detail}")
-    total = Counter()
-    for counts in per_class.values():
-        total.update(counts)
+    return summarise(results)
+
+
+def summarise(results: list[dict]) -> dict:
+    """Counts per verdict (every verdict, zeros included) in total and per class, and the
+    ``results`` (one per case: ``class``, ``case``, ``verdict``, ``detail``, ``s``)."""
+    per_class: dict[int, Counter] = {}
+    for r in results:
+        per_class.setdefault(r["class"], Counter())[r["verdict"]] += 1
+    total = Counter(r["verdict"] for r in results)
     return {
-        "cases": len(cases),
-        "total": dict(total),
+        "cases": len(results),
+        "total": {v: total.get(v, 0) for v in VERDICTS},
         "per_class": {str(k): dict(v) for k, v in sorted(per_class.items())},
+        "seconds": sum(r["s"] for r in results),
         "results": results,
     }
 
 
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", help="run against this commit instead of the work tree")
+    ap.add_argument("--seed", type=int, default=20)
+    ap.add_argument("--timeout", type=float, default=30.0, help="seconds before 'hang'")
+    ap.add_argument("--verbose", "-v", action="store_true")
+    record.add_record_argument(ap, "adversarial")
+    return ap
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--base", help="run against this commit instead of the work tree")
-    parser.add_argument("--seed", type=int, default=20)
-    parser.add_argument("--timeout", type=float, default=30.0, help="seconds before 'hang'")
-    parser.add_argument("--verbose", "-v", action="store_true")
-    args = parser.parse_args(argv)
+    args = parser().parse_args(argv)
+    started = record.start()
     if args.base:
         with tempfile.TemporaryDirectory(prefix="gompst-base-") as tree:
             archive = subprocess.run(["git", "-C", str(REPO), "archive", args.base],
                                      check=True, capture_output=True).stdout  # fmt: skip
             subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
-            env = dict(os.environ, PYTHONPATH=str(Path(tree) / "src"), GOMPST_CORPUS_ROOT=tree)
+            env = dict(
+                os.environ,
+                PYTHONPATH=str(Path(tree) / "src"),
+                GOMPST_CORPUS_ROOT=tree,
+                GOMPST_BASE_COMMIT=args.base,
+            )
             rest = [a for a in (argv or sys.argv[1:]) if a != args.base and a != "--base"]
             return subprocess.run(
                 [sys.executable, __file__, *rest], env=env, check=False
             ).returncode
     summary = run_corpus(args.seed, args.timeout, args.verbose)
+    summary["tree"] = os.environ.get("GOMPST_BASE_COMMIT", "work tree")
     print(f"{summary['cases']} malformed or real-world inputs ({REPO_ROOT})")
     for klass, counts in summary["per_class"].items():
         print(f"  class {klass:>2}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
-    print("  total   : " + ", ".join(f"{k} {v}" for k, v in sorted(summary["total"].items())))
-    print(json.dumps({k: v for k, v in summary.items() if k != "results"}, sort_keys=True))
+    print("  total   : " + ", ".join(f"{k} {v}" for k, v in summary["total"].items()))
+    out = record.write_record(args.record, summary, started)
+    print(json.dumps({k: v for k, v in out.items() if k != "results"}, sort_keys=True))
     return 0
 
 
