@@ -93,7 +93,7 @@ def summarise(rows: list[dict], cold_first_s: float) -> dict:
         "p90_plan_s": float(np.percentile(times, 90)),
         "cold_first_plan_s": cold_first_s,
         "qp_solves_per_plan_median": float(np.median(solves)),
-        "time_per_qp_solve_ms": 1e3 * qp_s / max(int(solves.sum()), 1),
+        "time_per_qp_solve_ms": 1e3 * qp_s / int(solves.sum()) if solves.sum() else None,
         "share_qp": qp_s / total,
         "share_linearise": lin_s / total,
         "share_compile": comp_s / total,
@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> None:
         "d_safe": args.d_safe,
         "scaled_estimate": planner.scaled_estimate,
         "gompst_model": model_label,
-        "analytic_model": str(analytic) if analytic else "datasheet",
+        "analytic_model": str(analytic.relative_to(REPO_ROOT)) if analytic else "datasheet",
         "presets": {},
     }
     for label, preset, d_safe in runs(args.presets, args.d_safe):
@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> None:
         print(
             f"{preset:21s} median {s['median_plan_s']:.3f} s  p90 {s['p90_plan_s']:.3f} s  "
             f"cold {s['cold_first_plan_s']:.2f} s  QPs/plan {s['qp_solves_per_plan_median']:.0f}  "
-            f"{s['time_per_qp_solve_ms']:.1f} ms/QP  qp {100 * s['share_qp']:.0f}% "
+            f"{s['time_per_qp_solve_ms'] or 0.0:.1f} ms/QP  qp {100 * s['share_qp']:.0f}% "
             f"lin {100 * s['share_linearise']:.0f}% other {100 * s['share_other']:.0f}%  "
             f"T {s['motion_time_mean_s'] or float('nan'):.3f} s"
         )
