@@ -525,3 +525,102 @@ def test_qp_cache_evicts_the_oldest_and_counts_compiles():
     assert cache.compiles == 4
     assert len(QPCache()) == 0
     assert QPCache().max_entries == 64
+
+
+def _two_rows_structure(n=32):
+    """Two rows of one group on q[:, 0]: waypoint 10 (row 0) and waypoint 20 (row 1)."""
+    return QPStructure(n, (GroupStructure("rows", np.array([[10], [20]]), (0,)),))
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_each_row_of_a_group_is_its_own_constraint(robot, direct):
+    """Two rows bound q_10[0] and q_20[0] separately; their sum would allow one of them to
+    exceed its bound."""
+    n, q0 = 32, robot.home_q.copy()
+    q1 = q0 + np.array([0.4, 0.0, 0.0, 0.0, 0.0, 0.0])
+    qp = TransportQP(_two_rows_structure(n), direct=direct)
+    qp.set_problem(_limits(robot), q0, q1, horizon=28)
+    x_ref = np.zeros((n, 18))
+    bounds = np.array([q0[0] + 0.05, q0[0] + 0.5])  # row 0 binds, row 1 is slack
+    excess = x_ref[[10, 20], 0] - bounds
+    qp.set_iterate(x_ref, np.full((n, 18), 1e3), 1e4, [(excess, np.ones((2, 1, 1)), None)])
+    sol = qp.solve()
+    assert sol.status == "optimal"
+    assert sol.x[10, 0] <= bounds[0] + 1e-6
+    assert sol.x[20, 0] <= bounds[1] + 1e-6
+    assert sol.x[10, 0] == pytest.approx(bounds[0], abs=1e-5)  # active
+    assert sol.slack[0].shape == (2,)
+
+
+def test_two_waypoints_are_enough_for_a_qp(robot):
+    qp = TransportQP(QPStructure(2, ()))
+    qp.set_problem(_limits(robot), robot.home_q, robot.home_q, horizon=1)
+    qp.set_iterate(np.zeros((2, 18)), np.full((2, 18), 1e3), 1.0, [])
+    sol = qp.solve()
+    assert sol.ok, sol.status
+    np.testing.assert_allclose(sol.x[:, :6], np.tile(robot.home_q, (2, 1)), atol=1e-8)
+
+
+def test_linear_violation_sees_a_lower_bound_and_jerk(robot):
+    qp = TransportQP(QPStructure(32, ()))
+    q0 = robot.home_q.copy()
+    q1 = q0 + np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.6])
+    qp.set_problem(_limits(robot), q0, q1, horizon=28)
+    qp.set_iterate(np.zeros((32, 18)), np.full((32, 18), 1e3), 1.0, [])
+    x = qp.solve().x
+    low = x.copy()
+    low[5:7, 13] = -robot.qdd_max[1] - 0.3  # an acceleration 0.3 below its lower limit
+    # (also off the dynamics; the box part alone is 0.3)
+    assert qp.linear_violation(low) >= 0.3 - 1e-9
+    assert qp._lo[5, 13] == -robot.qdd_max[1]
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_solve_statistics_accumulate(robot, direct):
+    n, q0 = 32, robot.home_q.copy()
+    qp = TransportQP(QPStructure(n, ()), direct=direct)
+    assert qp.stats.compile_time_s > 0.0  # building the CVXPY problem
+    build = qp.stats.compile_time_s
+    qp.set_problem(_limits(robot), q0, q0 + 0.2, horizon=28)
+    qp.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e3), 1.0, [])
+    import time
+
+    t0 = time.perf_counter()
+    first = qp.solve()
+    second = qp.solve()
+    wall = time.perf_counter() - t0
+    assert first.status == second.status == "optimal"
+    assert qp.stats.solves == 2
+    assert 0.0 < first.solve_time_s <= wall
+    assert qp.stats.solve_time_s == pytest.approx(first.solve_time_s + second.solve_time_s)
+    assert 0.0 < qp.stats.solver_time_s <= qp.stats.solve_time_s
+    assert qp.stats.compile_time_s > build  # + the solver set-up or CVXPY's compilation
+
+
+def test_solver_options_reach_the_solver(robot):
+    n, q0 = 32, robot.home_q.copy()
+    qp = TransportQP(QPStructure(n, ()))
+    qp.set_problem(_limits(robot), q0, q0 + np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.6]), horizon=28)
+    qp.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e3), 1.0, [])
+    qp.solver_options = {"max_iter": 1}
+    starved = qp.solve()
+    assert starved.status != "optimal"
+    assert starved.x is None or starved.status == "optimal_inaccurate"
+    qp.solver_options = {}
+    assert qp.solve().status == "optimal"
+
+
+def test_osqp_structures_solve_through_cvxpy_to_the_same_motion(robot):
+    """The generic path with OSQP (its tight tolerances and polishing) agrees with Clarabel on
+    an easy QP (OSQP, first order, runs out of iterations on tighter horizons: Clarabel is the
+    planner's solver)."""
+    n, q0 = 32, robot.home_q.copy()
+    q1 = q0 + 0.1
+    out = {}
+    for solver in ("CLARABEL", "OSQP"):
+        qp = TransportQP(QPStructure(n, (), solver))
+        qp.set_problem(_limits(robot), q0, q1, horizon=30)
+        qp.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e3), 1.0, [])
+        out[solver] = qp.solve()
+        assert out[solver].status == "optimal"
+    np.testing.assert_allclose(out["OSQP"].x, out["CLARABEL"].x, atol=1e-5)
