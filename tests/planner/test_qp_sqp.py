@@ -624,3 +624,19 @@ def test_osqp_structures_solve_through_cvxpy_to_the_same_motion(robot):
         out[solver] = qp.solve()
         assert out[solver].status == "optimal"
     np.testing.assert_allclose(out["OSQP"].x, out["CLARABEL"].x, atol=1e-5)
+
+
+def test_an_inaccurate_generic_solve_is_reported_not_raised(robot):
+    """CVXPY warns "Solution may be inaccurate" on OSQP's inaccurate answers: the generic path
+    silences it and keeps the answer with its status (the final feasibility check judges it)."""
+    import warnings
+
+    n = 24
+    qp = TransportQP(QPStructure(n, (), "OSQP"))
+    qp.set_problem(_limits(robot), robot.home_q, robot.home_q + 0.1, horizon=n - 2)
+    qp.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e3), 1.0, [])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = qp.solve()
+    assert sol.status == "optimal_inaccurate"
+    assert sol.ok
