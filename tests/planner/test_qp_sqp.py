@@ -454,7 +454,7 @@ def test_the_trust_box_bounds_the_step_and_an_empty_box_falls_back_to_the_joint_
     assert np.all(np.abs(sol.x - x_ref)[:, :6][inside[:, :6]] <= 0.02 + 1e-7)
     assert sol.x[3, 2] <= robot.q_max[2] + 1e-7  # the joint box, not the empty trust box
     np.testing.assert_allclose(sol.x[22:, :6], np.tile(q1, (n - 22, 1)), atol=1e-7)
-    with pytest.raises(ValueError, match="trust box sizes must be >= 0"):
+    with pytest.raises(ValueError, match=r"^trust box sizes must be >= 0$"):
         qp.set_iterate(x_ref, -trust, 1.0, [])
 
 
@@ -479,7 +479,7 @@ def test_qp_arguments_are_checked_with_their_names(robot):
     for bad in (np.array([[-1]]), np.array([[10]])):
         group = GroupStructure("suction", bad, (0,))
         with pytest.raises(
-            ValueError, match=r"constraint group 'suction': window index outside 0\.\.9"
+            ValueError, match=r"^constraint group 'suction': window index outside 0\.\.9$"
         ):
             TransportQP(QPStructure(10, (group,)))
     TransportQP(QPStructure(10, (GroupStructure("edge", np.array([[0], [9]]), (0,)),)))
@@ -496,7 +496,7 @@ def test_qp_arguments_are_checked_with_their_names(robot):
         with pytest.raises(ValueError, match=f"penalty must be finite and >= 0, got {penalty}"):
             qp.set_iterate(x, trust, penalty, [row])
     qp.set_iterate(x, trust, 0.0, [row])
-    with pytest.raises(ValueError, match="one linearisation per constraint group is required"):
+    with pytest.raises(ValueError, match=r"^one linearisation per constraint group is required$"):
         qp.set_iterate(x, trust, 1.0, [])
     with pytest.raises(ValueError, match=r"parameter 'J0_0': shape \(1, 2\), not \(1, 1\)"):
         qp.set_iterate(x, trust, 1.0, [(np.zeros(1), np.zeros((1, 1, 2)), None)])
@@ -640,3 +640,82 @@ def test_an_inaccurate_generic_solve_is_reported_not_raised(robot):
         sol = qp.solve()
     assert sol.status == "optimal_inaccurate"
     assert sol.ok
+
+
+def _solved(robot, n=32, direct=True):
+    qp = TransportQP(QPStructure(n, ()), direct=direct)
+    q0 = robot.home_q.copy()
+    qp.set_problem(_limits(robot), q0, q0 + np.array([0.3, -0.2, 0.1, 0.0, 0.2, 0.0]), horizon=28)
+    qp.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e3), 1.0, [])
+    return qp, qp.solve()
+
+
+def test_a_zero_trust_box_pins_the_step_to_the_reference(robot):
+    """Trust 0 is allowed and keeps the solution at a feasible reference (lower = upper is
+    not an empty box); the default objective weight is 1: ½ Σ q̈²."""
+    qp, first = _solved(robot)
+    assert first.objective_smooth == pytest.approx(0.5 * float(np.sum(first.x[:, 12:] ** 2)))
+    assert qp.horizon == 28
+    qp.set_iterate(first.x, np.zeros((32, 18)), 1.0, [])
+    pinned = qp.solve()
+    assert pinned.ok, pinned.status
+    np.testing.assert_allclose(pinned.x, first.x, atol=1e-7)
+
+
+def test_a_tight_trust_box_binds(robot):
+    qp, first = _solved(robot)
+    ref = first.x.copy()
+    bump = 0.006 * np.sin(np.pi * np.arange(28) / 28) ** 2  # 6 mm off the optimum, smoothly
+    ref[:28, 0] += bump
+    trust = np.full((32, 18), 1e3)
+    trust[:, :6] = 0.002
+    qp.set_iterate(ref, trust, 1.0, [])
+    sol = qp.solve()
+    assert sol.ok, sol.status
+    step = np.abs(sol.x[:28, :6] - ref[:28, :6])
+    assert step.max() <= 0.002 + 1e-7
+    assert step.max() >= 0.002 - 1e-6  # the box is active
+
+
+def test_a_row_over_a_window_sums_its_slots():
+    """A window-2 row ``x[9, 0] + x[10, 0] ≤ b``: the rhs sums J·x_ref over both slots."""
+    from gompst.config import load_params
+    from gompst.robot.model import load_robot_from_params
+
+    robot = load_robot_from_params(load_params())
+    n, q0 = 32, robot.home_q.copy()
+    q1 = q0 + np.array([0.4, 0.0, 0.0, 0.0, 0.0, 0.0])
+    structure = QPStructure(n, (GroupStructure("pair", np.array([[9, 10]]), (0,)),))
+    qp = TransportQP(structure)
+    qp.set_problem(_limits(robot), q0, q1, horizon=28)
+    x_ref = np.zeros((n, 18))
+    x_ref[9, 0], x_ref[10, 0] = 0.3, 0.5  # the value at the reference: 0.8
+    bound = 2 * q0[0] + 0.05
+    excess = np.array([x_ref[9, 0] + x_ref[10, 0] - bound])
+    qp.set_iterate(x_ref, np.full((n, 18), 1e3), 1e4, [(excess, np.ones((1, 2, 1)), None)])
+    sol = qp.solve()
+    assert sol.ok, sol.status
+    assert sol.x[9, 0] + sol.x[10, 0] == pytest.approx(bound, abs=1e-6)
+    assert sol.slack_total < 1e-7
+
+
+def test_a_generic_infeasible_solve_reports_no_solution(robot):
+    n, q0 = 16, robot.home_q.copy()
+    qp = TransportQP(_one_row_structure(n, k=4), direct=False)
+    qp.set_problem(_limits(robot), q0, q0 + 1.5, horizon=3)
+    x_ref = np.zeros((n, 18))
+    qp.set_iterate(x_ref, np.full((n, 18), 1e3), 1.0, [_one_row_linearisation(x_ref, 0.0, 4)])
+    sol = qp.solve()
+    assert "infeasible" in sol.status
+    assert sol.x is None
+    assert [s.tolist() for s in sol.slack] == [[0.0]]
+    assert np.isnan(sol.objective_smooth)
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_compilation_is_counted_once(robot, direct):
+    qp, _ = _solved(robot, direct=direct)
+    after_first = qp.stats.compile_time_s
+    qp.solve()
+    qp.solve()
+    assert qp.stats.compile_time_s == after_first
