@@ -65,7 +65,7 @@ test: install-ray lint
 # resumable (mutmut keeps its state in mutants/), then the score per module.
 mutation: install
 	$(BIN)/mutmut run --max-children $$(nproc)
-	$(BIN)/python benchmarks/tools/mutation_scores.py
+	$(BIN)/python benchmarks/tools/mutation_scores.py --markdown docs/mutation-scores.md
 
 format: install
 	$(BIN)/ruff format .
