@@ -21,7 +21,6 @@ axis, and a transport that tilts the block about the other axis is out of the da
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -43,7 +42,9 @@ class AugmentConfig:
         if not 0.0 < self.epsilon < 1.0:
             raise ValueError(f"'epsilon' must be in (0, 1), got {self.epsilon}")
         if self.symmetry not in SYMMETRIES:
-            raise ValueError(f"'symmetry' must be one of {sorted(SYMMETRIES)}, got {self.symmetry!r}")
+            raise ValueError(
+                f"'symmetry' must be one of {sorted(SYMMETRIES)}, got {self.symmetry!r}"
+            )
         for key in ("augment_failure", "augment_success"):
             if int(getattr(self, key)) < 1:
                 raise ValueError(f"'{key}' must be ≥ 1, got {getattr(self, key)}")

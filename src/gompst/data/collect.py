@@ -21,10 +21,11 @@ The search decides failure **from the logged pressure** (the :class:`~gompst.dat
 cell's truth; the truth is recorded next to it for diagnostics. The lift itself is an argument
 (:data:`LiftFunction`): the virtual cell's is :class:`gompst.cell.collection.CellLift`, a
 hardware cell would pass its own. Every lift writes one raw-log folder. Walks are independent
-and fan out over the batch backend (:mod:`gompst.parallel`: local processes or Ray); each lift's seed derives from the config
-seed and the lift's (mass, angle, pass, step) indices through ``numpy.random.SeedSequence``, so
-the results do not depend on the number of workers or their scheduling. Lift folders are named
-by the cell (``LiftRequest.lift_id``: mass, angle, limits and seed).
+and fan out over the batch backend (:mod:`gompst.parallel`: local processes or Ray); each
+lift's seed derives from the config seed and the lift's (mass, angle, pass, step) indices
+through ``numpy.random.SeedSequence``, so the results do not depend on the number of workers or
+their scheduling. Lift folders are named by the cell (``LiftRequest.lift_id``: mass, angle,
+limits and seed).
 """
 
 from __future__ import annotations

@@ -79,7 +79,6 @@ class LossDetector:
         if self.baseline_s <= 0 or self.confirm_s < 0 or self.k_sigma <= 0:
             raise ValueError("'baseline_s' and 'k_sigma' must be > 0, 'confirm_s' >= 0")
 
-
     def detect(self, t_s: np.ndarray, p_kpa: np.ndarray) -> LossDetection:
         """Apply the rule to one lift's pressure samples ``t_s`` (M,) [s from the motion start]
         and ``p_kpa`` (M,) [kPa absolute], ``t_s`` strictly increasing."""
@@ -125,7 +124,6 @@ class LossDetector:
         frac = (level - lam[i]) / (lam[i + 1] - lam[i])
         t_loss = float(t[i] + frac * (t[i + 1] - t[i]))
         return LossDetection("failed", t_loss, p_hold, sigma, v0, p_end)
-
 
 
 @dataclass(frozen=True)

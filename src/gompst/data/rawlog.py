@@ -468,8 +468,7 @@ def _parse_table(
             )
     if duplicated and warnings is not None:
         warnings.append(
-            f"{path}: column(s) {duplicated} appear more than once in the header; not read, "
-            "ignored"
+            f"{path}: column(s) {duplicated} appear more than once in the header; not read, ignored"
         )
     missing = [c for c in required if c not in header]
     if missing:

@@ -356,7 +356,7 @@ class TransportQP:
         solver = self.structure.solver
         kwargs: dict = dict(self.solver_options)
         if solver == "OSQP":
-            kwargs = {"warm_start": True, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True}
+            kwargs = {"warm_start": True, "eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": True}
         t0 = time.perf_counter()
         try:
             with warnings.catch_warnings():
