@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 from gompst.config import load_params
 from gompst.data.ingest import (
+    IngestResult,
     _filter_error,
     _interp_columns,
     estimate_derivatives,
@@ -236,8 +237,9 @@ def test_filter_sweep_reports_each_setting_on_the_logs_with_truth(tmp_path: Path
     per-lift errors: the sweep must apply the setting (not the base config's) and aggregate the
     right columns. A root without truth gives no entry."""
     for i, t_fail in enumerate((None, 0.5, None, 0.8)):
-        make_log(tmp_path / "raw", f"lift_{i}", seed=20 + i, t_fail=t_fail, a_max=3.0 + i)
-    settings = (("qd", 5, 3), ("q", 9, 3), ("q", 15, 3))
+        # motions of different length: the lifts' errors differ, so median and p95 differ
+        make_log(tmp_path / "raw", f"lift_{i}", seed=20 + i, t_fail=t_fail, duration=1.0 - 0.1 * i)
+    settings = (("qd", 5, 3), ("q", 9, 3), ("q", 15, 2))  # CFG's polyorder is 3
     out = filter_sweep([tmp_path / "raw"], robot, CFG, settings)
     assert [(e["diff_source"], e["window"], e["polyorder"]) for e in out] == list(settings)
     for entry, (source, window, order) in zip(out, settings, strict=True):
@@ -255,7 +257,8 @@ def test_filter_sweep_reports_each_setting_on_the_logs_with_truth(tmp_path: Path
             "s_peak_err_median_m_s2": float(np.median(err["s_peak_err_m_s2"])),
             "s_true_motion_rms_median_m_s2": float(np.median(err["s_true_motion_rms_m_s2"])),
         }
-        assert entry["s_rms_p95_m_s2"] >= entry["s_rms_median_m_s2"] > 0.0
+        assert entry["s_rms_p95_m_s2"] > entry["s_rms_median_m_s2"] > 0.0
+        assert len(set(err["s_rms_m_s2"])) == 4
     # the settings differ, so do their errors (a sweep that ignored them would repeat one)
     assert len({e["s_rms_median_m_s2"] for e in out}) == 3
     # the true motion's size hardly depends on the filter (it is evaluated on the filtered q)
@@ -541,3 +544,39 @@ def test_filter_error_on_a_two_point_overlap(robot, estimates):
     out = _filter_error(_truth_raw(timestamp=t_true, qdd=np.zeros((2, 6))), t, q, qd, qdd, s, robot)
     assert out["qdd_true_rms_rad_s2"] == 0.0
     assert out["qdd_rms_rad_s2"] == pytest.approx(math.sqrt(np.mean(np.sum(qdd[3:5] ** 2, axis=1))))
+
+
+def test_summary_statistics_of_a_hand_made_result():
+    """Counts, rejections by kind (sorted), the filter, and per error column the median, max and
+    95th percentile over lifts: errors 0, 1, …, 20 give 10, 20 and 19 (rank 0.95·20)."""
+    errors = pd.DataFrame(
+        {"lift_id": [f"l{i}" for i in range(21)], "s_rms_m_s2": np.arange(21.0)[::-1]}
+    )
+    result = IngestResult(
+        samples=pd.DataFrame(),
+        pressure=pd.DataFrame(),
+        lifts=pd.DataFrame({"lift_id": ["a", "b"]}),
+        rejected=pd.DataFrame({"kind": ["gap", "coverage", "gap"]}),
+        filter_errors=errors,
+    )
+    summary = summarise(result, CFG)
+    assert summary == {
+        "n_accepted": 2,
+        "n_rejected": 3,
+        "rejected_by_kind": {"coverage": 1, "gap": 2},
+        "filter": {
+            "type": "savitzky-golay",
+            "window_samples": CFG.savgol_window,
+            "polyorder": CFG.savgol_polyorder,
+            "diff_source": CFG.diff_source,
+        },
+        "filter_error": {
+            "n_lifts_with_truth": 21,
+            "s_rms_m_s2_median": 10.0,
+            "s_rms_m_s2_max": 20.0,
+            "s_rms_m_s2_p95": 19.0,
+        },
+    }
+    assert list(summary["rejected_by_kind"]) == ["coverage", "gap"]
+    no_truth = dataclasses.replace(result, filter_errors=errors.iloc[:0])
+    assert "filter_error" not in summarise(no_truth, CFG)

@@ -441,6 +441,8 @@ def test_static_vacuum_from_detections_excludes_no_grasp_and_non_finite():
 def test_static_vacuum_names_the_source_and_what_is_wrong(table, message):
     with pytest.raises(ValueError, match=f"^{message}$"):
         StaticVacuum.from_detections(table, "lifts.csv")
+    with pytest.raises(ValueError, match=f"^{message.replace('lifts.csv', 'detections')}$"):
+        StaticVacuum.from_detections(table)  # the default source name
 
 
 def _label_settings(**override):
@@ -527,6 +529,7 @@ def test_detector_accepts_the_edges_of_its_ranges():
         ),
         ({"joint_rate_hz": 0.0}, "'joint_rate_hz' and 'pressure_rate_hz' must be > 0"),
         ({"pressure_rate_hz": -1.0}, "'joint_rate_hz' and 'pressure_rate_hz' must be > 0"),
+        ({"pressure_rate_hz": 0.0}, "'joint_rate_hz' and 'pressure_rate_hz' must be > 0"),
         ({"joint_max_gap_s": 0.0}, "'joint_max_gap_s' must be in (0, 10] s, got 0.0"),
         ({"pressure_max_gap_s": 10.5}, "'pressure_max_gap_s' must be in (0, 10] s, got 10.5"),
         ({"coverage_tol_s": float("nan")}, "'coverage_tol_s' must be in (0, 10] s, got nan"),
@@ -542,6 +545,7 @@ def test_ingest_config_accepts_the_edges_of_its_ranges():
     dataclasses.replace(INGEST, diff_source="qd", savgol_window=3, savgol_polyorder=1)
     dataclasses.replace(INGEST, diff_source="qd", savgol_window=5, savgol_polyorder=4)
     dataclasses.replace(INGEST, joint_max_gap_s=10.0, pressure_max_gap_s=1e-6, coverage_tol_s=10.0)
+    dataclasses.replace(INGEST, joint_rate_hz=0.5, pressure_rate_hz=0.5)  # any rate above 0
 
 
 def _linear_samples(lift_id: str, slope: float, t_end: float) -> pd.DataFrame:
@@ -662,6 +666,9 @@ def test_detection_accuracy_tolerance_is_inclusive_and_scales_with_the_periods()
     assert acc["vs_separation"]["within_2_pressure_periods"] == 0.5
     assert acc["vs_separation"]["within_2_joint_periods"] == 0.5
     assert acc["vs_separation"]["within_2_t_step"] == 1.0
+    # t_step 7 ms: 16.1 ms late is past 2 of them (14 ms), though within 3
+    acc = detection_accuracy(table, pressure_period_s=0.006, t_step_s=0.007)
+    assert acc["vs_separation"]["within_2_t_step"] == 0.5
     assert "vs_venting" not in acc
     assert acc["joint_period_s"] == 0.008
 
@@ -857,3 +864,198 @@ def test_split_lifts_edges():
     for ids in by_group.values():
         assert sorted(split[i] for i in ids).count("test") == 1
     assert split["l5"] == "train"
+
+
+# ------------------------------------- the loss rule's branches and edges, on exact-binary traces
+
+
+def _det(**override):
+    return dataclasses.replace(DET, **override)
+
+
+def test_a_trace_lost_from_its_first_sample_fails_at_the_first_sample():
+    """No pre-motion samples and a baseline of one sample (the first ``baseline_s`` of the log);
+    the 3-sample median *mirrors* at the edge (pf[0] = median(p1, p0, p1) = p1), so the vent
+    right after the first sample makes every filtered sample lost: the loss is at t[0], and
+    the rise's shape does not move it (λ at t[0] is 2/3, below the 0.95 level)."""
+    t = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+    d = DET.detect(t, np.array([70.0, 100.0, 100.0, 100.0, 100.0]))
+    assert (d.status, d.failed, d.t_loss_s) == ("failed", True, 0.0)
+    assert (d.p_hold_kpa, d.noise_kpa, d.p_end_kpa) == (70.0, 0.0, 100.0)
+    assert d.vacuum_kpa == pytest.approx(P_ATM_KPA - 70.0)
+    d = DET.detect(t + 0.5, np.array([70.0, 90.0, 90.0, 100.0, 100.0]))
+    assert (d.status, d.t_loss_s, d.p_end_kpa) == ("failed", 0.5, 100.0)
+    # with scipy's default 'reflect' edge, pf[0] = median(p0, p0, p1) = 70 would not be lost
+    d = DET.detect(t, np.array([70.0, 100.0, 70.0, 70.0, 70.0]))
+    assert d.status == "held"
+
+
+def test_a_loss_at_the_last_sample_is_confirmed_by_a_zero_confirmation_time():
+    """With ``confirm_s`` 0, one lost sample at the end is a loss; one lost sample before the
+    end that recovers is not."""
+    t = np.arange(-0.25, 1.0, 0.125)  # exact in binary; 3 pre-motion samples at −0.25 … 0
+    p = np.full(t.shape, 70.0)
+    p[-1] = 100.0  # the median's mirror keeps the last sample: pf[-1] = median(p[-2], 100, p[-2])
+    det = _det(confirm_s=0.0, median_samples=1)
+    d = det.detect(t, p)
+    assert (d.status, d.p_end_kpa) == ("failed", 100.0)
+    # λ: 0 at t[-2], 1 at t[-1]: the 0.95 level is crossed 0.95 of the way
+    assert d.t_loss_s == pytest.approx(t[-2] + 0.95 * 0.125, abs=1e-12)
+    p[-1], p[-2] = 70.0, 100.0
+    assert det.detect(t, p).status == "held"
+
+
+def test_the_confirmation_time_is_inclusive_and_the_end_level_is_its_median():
+    """Lost from t = 0.5 (the last not-lost sample is 0.375) to 1.0: exactly ``confirm_s`` =
+    0.5 s of loss is confirmed; p_end is the median of the filtered samples of the last
+    ``confirm_s`` (0.5, 0.625, …, 1.0: 100, 100, 104, 104, 110 → 104), the boundary sample
+    included."""
+    t = np.arange(-0.25, 1.0 + 1e-12, 0.125)
+    p = np.full(t.shape, 70.0)
+    late = t >= 0.5
+    p[late] = [100.0, 100.0, 104.0, 104.0, 110.0]
+    det = _det(confirm_s=0.5, median_samples=1)
+    d = det.detect(t, p)
+    assert (d.status, d.p_end_kpa) == ("failed", 104.0)
+    lam = (100.0 - 70.0) / (104.0 - 70.0)  # λ at 0.5 and 0.625: 0.882, below the 0.95 level
+    assert lam < 0.95
+    # 0.95 of the 34 kPa rise (102.3 kPa) is first reached at 0.75 (104), after 0.625 (100)
+    frac = (0.95 - lam) / (1.0 - lam)
+    assert d.t_loss_s == pytest.approx(0.625 + frac * 0.125, abs=1e-12)
+    assert _det(confirm_s=0.5 + 1e-9, median_samples=1).detect(t, p).status == "held"
+
+
+def test_the_onset_is_the_first_crossing_of_the_final_lost_run():
+    """A partial leak just before the final loss (above the onset level, below the lost level)
+    and a dip on the final plateau (below the onset level, still lost) do not move the loss
+    time: it is the first crossing of the level once the final lost run has begun."""
+    t = np.arange(-0.25, 1.5, 0.125)
+    p = np.full(t.shape, 70.0)
+    v0 = P_ATM_KPA - 70.0  # 31.325 kPa; p_end 100: a rise of 30 kPa
+    p[t == 0.375] = 86.5  # λ 0.55 ≥ 0.5, but 16.5 kPa < 0.8·v0: not lost (a leak that recovered)
+    p[t == 0.625] = 97.0  # 27 kPa ≥ 0.8·v0: the final lost run begins, λ 0.9
+    p[t == 0.75] = 95.5  # lost, λ 0.85
+    p[t == 0.875] = 95.2  # lost (25.2 kPa), λ 0.84
+    p[t >= 1.0] = 100.0
+    assert 25.2 >= 0.8 * v0 > 16.5
+    det = _det(median_samples=1, lost_fraction=0.8, onset_fraction=0.5, confirm_s=0.0)
+    d = det.detect(t, p)
+    assert (d.status, d.p_end_kpa) == ("failed", 100.0)
+    crossing = 0.5 + (0.5 / 0.9) * 0.125  # λ 0 at 0.5, 0.9 at 0.625
+    assert d.t_loss_s == pytest.approx(crossing, abs=1e-12)
+    # lost from 9.4 kPa on: the dip at 0.75 (λ 0.4 < 0.5) is still in the final lost run
+    p[t == 0.375] = 70.0
+    p[t == 0.75] = 82.0
+    assert 0.3 * v0 <= 12.0
+    d = _det(median_samples=1, lost_fraction=0.3, onset_fraction=0.5, confirm_s=0.0).detect(t, p)
+    assert d.t_loss_s == pytest.approx(crossing, abs=1e-12)
+
+
+def _noisy_baseline(t: np.ndarray, hold: float, mad: float) -> np.ndarray:
+    """Pre-motion samples alternating hold − mad, hold, hold + mad (median hold, MAD mad)."""
+    p = np.full(t.shape, hold)
+    pre = np.flatnonzero(t < 0)
+    p[pre] = hold + mad * np.resize([-1.0, 0.0, 1.0], pre.size)
+    return p
+
+
+@pytest.mark.parametrize(
+    ("onset", "level"),
+    [(0.2, 0.3), (0.8, 0.7), (0.5, 0.5)],  # margin 0.3 binds from below, from above, not at all
+)
+def test_the_onset_level_keeps_k_sigma_of_noise_from_both_ends(onset, level):
+    """level = clip(onset_fraction, m, 1 − m), m = k_sigma·σ / rise: a 40 kPa linear rise over
+    0.25 s after a baseline of MAD 1 kPa (σ = 1.4826 kPa) with k_sigma = 8.094…, so m = 0.3."""
+    t = np.arange(-0.25, 1.5, 1.0 / 64)
+    p = _noisy_baseline(t, 60.0, 1.0)
+    ramp = (t >= 0.5) & (t <= 0.75)
+    p[ramp] = 60.0 + 40.0 * (t[ramp] - 0.5) / 0.25
+    p[t > 0.75] = 100.0
+    k_sigma = 0.3 * 40.0 / 1.4826
+    det = _det(median_samples=1, baseline_s=0.25, k_sigma=k_sigma, onset_fraction=onset)
+    d = det.detect(t, p)
+    assert (d.status, d.p_hold_kpa, d.p_end_kpa) == ("failed", 60.0, 100.0)
+    assert d.noise_kpa == pytest.approx(1.4826)
+    assert d.t_loss_s == pytest.approx(0.5 + level * 0.25, abs=1e-9)
+
+
+def test_three_pre_motion_samples_are_a_baseline_and_its_window_is_inclusive():
+    """Exactly three samples before the motion make the baseline (not the first ``baseline_s``
+    of the log, which here reaches into the motion); the window [t_last − baseline_s, t_last]
+    includes its lower edge."""
+    t = np.arange(-0.375, 1.0, 0.125)  # pre-motion: −0.375, −0.25, −0.125
+    p = np.full(t.shape, 75.0)
+    p[t < 0] = [71.0, 70.0, 69.5]
+    d = _det(baseline_s=0.25).detect(t, p)  # window −0.375 … −0.125, all three: median 70
+    assert d.p_hold_kpa == 70.0
+    assert d.noise_kpa == pytest.approx(1.4826 * 0.5)
+    d = _det(baseline_s=0.125).detect(t, p)  # −0.25 … −0.125: median of 70, 69.5
+    assert d.p_hold_kpa == 69.75
+    # four pre-motion samples, window of 0.25 s: the oldest one (60 kPa) is not in it
+    t4 = np.arange(-0.5, 1.0, 0.125)
+    p4 = np.full(t4.shape, 75.0)
+    p4[t4 < 0] = [60.0, 71.0, 70.0, 69.5]
+    assert _det(baseline_s=0.25).detect(t4, p4).p_hold_kpa == 70.0
+
+
+def test_without_pre_motion_samples_the_baseline_is_the_first_baseline_s_inclusive():
+    t = np.arange(0.0, 1.0, 0.25)
+    p = np.array([60.0, 60.5, 61.0, 61.5])
+    d = _det(baseline_s=0.5).detect(t, p)  # 0, 0.25, 0.5: median 60.5
+    assert d.p_hold_kpa == 60.5
+    assert d.status == "held"
+
+
+def test_single_precision_traces_are_detected_in_double_precision():
+    """A recorder writing float32 gets the same detection as its values in float64."""
+    t64 = np.round(np.arange(-0.3, 1.0, STEP), 9)
+    rng = np.random.default_rng(7)
+    p64 = 70.0 + 0.3 * rng.standard_normal(t64.size)
+    p64[t64 >= 0.4] += 30.0 * np.clip((t64[t64 >= 0.4] - 0.4) / 0.05, 0.0, 1.0)
+    t32, p32 = t64.astype(np.float32), p64.astype(np.float32)
+    d32 = DET.detect(t32, p32)
+    d64 = DET.detect(t32.astype(np.float64), p32.astype(np.float64))
+    assert d32.status == "failed"
+    assert dataclasses.astuple(d32) == dataclasses.astuple(d64)
+    assert all(type(v) is float for v in dataclasses.astuple(d32)[1:])
+
+
+def test_noise_larger_than_the_rise_dates_the_loss_to_the_first_sample():
+    """k_sigma·σ above the whole rise (σ = 1.4826·3 kPa, 8σ = 35.6 kPa > 30 kPa): the level's
+    band [m, 1 − m] is empty, numpy's clip gives 1 − m < 0, every filtered sample is at or above
+    it, and the loss cannot be placed after any sample: the lift is failed, dated at the log's
+    first sample (an uninformative time: such a sensor cannot time losses)."""
+    t = np.arange(-0.25, 1.5, 1.0 / 64)
+    p = _noisy_baseline(t, 70.0, 3.0)
+    ramp = (t >= 0.5) & (t <= 0.75)
+    p[ramp] = 70.0 + 30.0 * (t[ramp] - 0.5) / 0.25
+    p[t > 0.75] = 100.0
+    det = _det(baseline_s=0.25)
+    d = det.detect(t, p)
+    assert d.noise_kpa == pytest.approx(1.4826 * 3.0)
+    assert det.k_sigma * d.noise_kpa > d.p_end_kpa - d.p_hold_kpa
+    assert (d.status, d.t_loss_s, d.p_hold_kpa, d.p_end_kpa) == ("failed", -0.25, 70.0, 100.0)
+    assert d.vacuum_kpa == pytest.approx(P_ATM_KPA - 70.0)
+
+
+def test_a_groups_split_depends_on_its_stratum_not_on_the_other_groups_names():
+    """Strata are visited in (mass, outcome) order, so renaming the lifts of one stratum (here
+    so that they sort before the other's) does not hand it another stratum's random draw."""
+    n = 6
+
+    def table(prefix_light, prefix_heavy):
+        return pd.DataFrame(
+            {
+                "lift_id": [f"{prefix_light}{i}" for i in range(n)]
+                + [f"{prefix_heavy}{i}" for i in range(n)],
+                "mass_kg": [1.3] * n + [2.2] * n,
+                "failed": [False] * n + [True] * n,
+            }
+        )
+
+    first = split_lifts(table("a", "b"), 0.5, np.random.default_rng(3))
+    renamed = split_lifts(table("d", "c"), 0.5, np.random.default_rng(3))  # heavy sorts first
+    assert [first[f"a{i}"] for i in range(n)] == [renamed[f"d{i}"] for i in range(n)]
+    assert [first[f"b{i}"] for i in range(n)] == [renamed[f"c{i}"] for i in range(n)]
+    # the two strata's draws differ, so a swap would show
+    assert [first[f"a{i}"] for i in range(n)] != [first[f"b{i}"] for i in range(n)]

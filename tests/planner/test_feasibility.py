@@ -210,3 +210,29 @@ def test_a_dip_between_two_safe_waypoints_is_rejected(robot):
     rows = CollisionConstraint(model_at(offset), margin, 3, t_step_s=dt, stream_period_s=0.001)
     cv = rows.values(q, qd, qdd)
     assert cv.worst_violation == pytest.approx(on_stream.violations["collision"], abs=1e-9)
+
+
+class _FixedRows:
+    """Three suction rows with their own bounds, whatever the trajectory."""
+
+    name = "fixed_rows"
+
+    def values(self, q, qd, qdd):
+        from gompst.constraints.base import ConstraintValue
+
+        return ConstraintValue(
+            np.array([1.0, 5.0, 3.0]),
+            np.array([0.0, 4.9, 0.5]),
+            np.zeros((3, 1), dtype=int),
+            np.zeros((3, 1, 18)),
+        )
+
+
+def test_the_reason_names_the_row_of_the_largest_excess_over_its_own_bound(robot, free_plan):
+    """Excesses 1.0, 0.1 and 2.5: row 2 is the worst, not row 1 with the largest value."""
+    traj, start, goal = free_plan
+    arrays = (traj.q, traj.qd, traj.qdd)
+    rep = _check(robot, arrays, start, goal, traj.t_step_s, suction=[_FixedRows()])
+    assert not rep.feasible
+    assert rep.violations["fixed_rows"] == pytest.approx(2.5)
+    assert rep.details["fixed_rows"] == "row 2: 3 > 0.5"

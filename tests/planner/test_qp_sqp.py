@@ -573,6 +573,13 @@ def test_linear_violation_sees_a_lower_bound_and_jerk(robot):
     # (also off the dynamics; the box part alone is 0.3)
     assert qp.linear_violation(low) >= 0.3 - 1e-9
     assert qp._lo[5, 13] == -robot.qdd_max[1]
+    # the solution itself, under a joint-2 lower limit raised 0.3 rad above its lowest
+    # position: that box excess is the only violation
+    q_min = robot.q_min.copy()
+    q_min[2] = float(x[:, 2].min()) + 0.3
+    raised = LinearLimits(q_min, robot.q_max, robot.qd_max, robot.qdd_max, robot.qddd_max, 0.024)
+    qp.set_problem(raised, q0, q1, horizon=28)
+    assert qp.linear_violation(x) == pytest.approx(0.3, abs=1e-7)
 
 
 @pytest.mark.parametrize("direct", [True, False])
@@ -719,3 +726,25 @@ def test_compilation_is_counted_once(robot, direct):
     qp.solve()
     qp.solve()
     assert qp.stats.compile_time_s == after_first
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_compile_time_adds_the_solver_setup_to_the_build(robot, direct):
+    """``stats.compile_time_s``: building the problem (timed in the constructor) plus the
+    solver's setup or CVXPY's compilation at the first solve; never more than the wall time of
+    both."""
+    import time
+
+    n = 32
+    t0 = time.perf_counter()
+    qp = TransportQP(QPStructure(n, ()), direct=direct)
+    built = qp.stats.compile_time_s
+    assert 0.0 < built <= time.perf_counter() - t0
+    q0 = robot.home_q.copy()
+    qp.set_problem(_limits(robot), q0, q0 + 0.1, horizon=28)
+    qp.set_iterate(np.zeros((n, 18)), np.full((n, 18), 1e3), 1.0, [])
+    assert qp.solve().ok
+    assert built < qp.stats.compile_time_s <= time.perf_counter() - t0
+    setup = qp._direct.setup_time_s if direct else qp.problem.compilation_time
+    assert setup > 0.0
+    assert qp.stats.compile_time_s == pytest.approx(built + setup, rel=1e-12)
