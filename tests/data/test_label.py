@@ -336,6 +336,9 @@ def test_label_dataset_end_to_end(tmp_path):
         assert "split" not in train.columns
         assert "split" not in test.columns
         assert test.index.tolist() == list(range(len(test)))
+        columns = [*window_columns(h), "mass_kg", "label", "lift_id", "t_end_s", "augmented"]
+        assert list(test.columns) == columns  # no column left from the index
+        assert list(train.columns) == list(test.columns)
         assert test["augmented"].dtype == bool
         # the original windows are windows_frame's, one set per lift; a failure window appears
         # 30 times in all (29 copies), a held one 4 times (3 copies)
