@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -22,14 +23,24 @@ from gompst.data.ingest import (
     IngestResult,
     _filter_error,
     _interp_columns,
+    _truth_outcome,
     estimate_derivatives,
     filter_sweep,
     ingest_directories,
+    ingest_lift,
     summarise,
     uniform_time_base,
     write_interim,
 )
-from gompst.data.rawlog import JOINT_COLUMNS, JOINTS_FILE, META_FILE, PRESSURE_FILE
+from gompst.data.rawlog import (
+    JOINT_COLUMNS,
+    JOINTS_FILE,
+    META_FILE,
+    PRESSURE_FILE,
+    JointLimits,
+    LogFormatError,
+    read_raw_log,
+)
 from gompst.robot.model import load_robot_from_params
 from gompst.robot.specific_force import specific_force
 
@@ -161,6 +172,9 @@ def test_unexpected_errors_do_not_stop_the_batch(tmp_path: Path, robot, monkeypa
     assert result.lifts["lift_id"].tolist() == ["lift_b"]
     assert result.rejected["kind"].tolist() == ["unexpected_error"]
     assert "RuntimeError: simulated bug" in result.rejected["reason"].item()
+    row = result.rejected.iloc[0]
+    assert (row["lift"], row["file"], row["field"]) == ("lift_a", "-", "-")
+    assert row["reason"] == f"{tmp_path / 'raw' / 'lift_a'}: unexpected RuntimeError: simulated bug"
 
 
 def test_duplicate_lift_ids_across_roots(tmp_path: Path, robot):
@@ -169,7 +183,12 @@ def test_duplicate_lift_ids_across_roots(tmp_path: Path, robot):
     result = ingest_directories([tmp_path / "a", tmp_path / "b"], robot, CFG)
     assert result.n_accepted == 1
     assert result.rejected["kind"].tolist() == ["lift_id_mismatch"]
-    assert "already ingested" in result.rejected["reason"].item()
+    row = result.rejected.iloc[0]
+    assert (row["lift"], row["file"], row["field"]) == ("lift_7", META_FILE, "lift_id")
+    assert row["reason"] == (
+        f"{tmp_path / 'b' / 'lift_7' / META_FILE}: lift_id: lift id 'lift_7' already ingested "
+        f"from {tmp_path / 'a' / 'lift_7'}"
+    )
 
 
 def test_other_robot_is_rejected(tmp_path: Path, robot):
@@ -180,6 +199,8 @@ def test_other_robot_is_rejected(tmp_path: Path, robot):
     result = ingest_directories([tmp_path / "raw"], robot, CFG)
     assert result.n_accepted == 0
     assert "ur10" in result.rejected["reason"].item()
+    row = result.rejected.iloc[0]
+    assert (row["file"], row["field"], row["kind"]) == (META_FILE, "robot", "bad_meta")
 
 
 def test_alignment_and_time_base(tmp_path: Path, robot, template: Path):
@@ -580,3 +601,250 @@ def test_summary_statistics_of_a_hand_made_result():
     assert list(summary["rejected_by_kind"]) == ["coverage", "gap"]
     no_truth = dataclasses.replace(result, filter_errors=errors.iloc[:0])
     assert "filter_error" not in summarise(no_truth, CFG)
+
+
+# ---------------------------------------------------------------- truth, clocks, tables, options
+
+
+def _raw_truth(truth, **arrays):
+    return SimpleNamespace(truth=truth, truth_arrays=arrays or None)
+
+
+def test_truth_outcome_separation_and_venting_times_by_hand():
+    """Times from the motion start t0 = 10 s. Venting: the first sample at or after the motion
+    start where every cup is within 0.5 kPa of the highest cup pressure (101.5: from 101.0 on,
+    inclusive); a vented sample before the motion start does not count."""
+    t0 = 10.0
+    ft = t0 + np.array([-0.25, 0.0, 0.25, 0.5, 0.75])
+    cups = np.array(
+        [
+            [101.5, 101.5],  # vented, but before the motion
+            [60.0, 60.0],
+            [101.5, 80.0],
+            [101.5, 101.0],  # both within 0.5 kPa of 101.5: vented
+            [101.5, 101.5],
+        ]
+    )
+    truth = {"failed": True, "t_fail_s": 10.125}
+    failed, t_sep, t_vent = _truth_outcome(
+        _raw_truth(truth, fine_timestamp=ft, fine_p_cup_kpa=cups), t0
+    )
+    assert (failed, t_sep, t_vent) == (True, 0.125, 0.5)
+    # one cup as a 1-D trace; an integer separation time
+    one = _raw_truth({"failed": True, "t_fail_s": 11}, fine_timestamp=ft, fine_p_cup_kpa=cups[:, 1])
+    assert _truth_outcome(one, t0) == (True, 1.0, 0.5)
+    # vented exactly at the motion start
+    early = cups.copy()
+    early[1] = 101.5
+    assert _truth_outcome(_raw_truth(truth, fine_timestamp=ft, fine_p_cup_kpa=early), t0)[2] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("truth", "arrays"),
+    [
+        ({"failed": True, "t_fail_s": 10.125}, {}),  # no arrays
+        ({"failed": True, "t_fail_s": 10.125}, {"fine_timestamp": np.arange(3.0)}),
+        ({"failed": True, "t_fail_s": 10.125}, {"fine_p_cup_kpa": np.ones((3, 2))}),
+        (  # rows that do not match the times
+            {"failed": True, "t_fail_s": 10.125},
+            {"fine_timestamp": 10.0 + np.arange(3.0), "fine_p_cup_kpa": np.ones((4, 3))},
+        ),
+        (  # no samples
+            {"failed": True, "t_fail_s": 10.125},
+            {"fine_timestamp": np.zeros(0), "fine_p_cup_kpa": np.zeros((0, 2))},
+        ),
+        (  # never vented after the motion start
+            {"failed": True, "t_fail_s": 10.125},
+            {
+                "fine_timestamp": 10.0 + np.array([-0.5, 0.5]),
+                "fine_p_cup_kpa": np.array([[101.5, 101.5], [101.5, 60.0]]),
+            },
+        ),
+    ],
+)
+def test_truth_outcome_without_a_venting_time(truth, arrays):
+    failed, t_sep, t_vent = _truth_outcome(_raw_truth(truth, **arrays), 10.0)
+    assert (failed, t_sep) == (True, 0.125)
+    assert math.isnan(t_vent)
+
+
+@pytest.mark.parametrize(
+    "truth",
+    [
+        {"failed": False, "t_fail_s": 10.5},  # held: no separation even with a time
+        {"failed": True, "t_fail_s": float("nan")},
+        {"failed": True, "t_fail_s": "10.5"},
+        {"failed": True},
+    ],
+)
+def test_truth_outcome_without_a_separation_time(truth):
+    arrays = {
+        "fine_timestamp": 10.0 + np.array([0.0, 0.5]),
+        "fine_p_cup_kpa": np.array([[60.0, 60.0], [101.5, 101.5]]),
+    }
+    failed, t_sep, t_vent = _truth_outcome(_raw_truth(truth, **arrays), 10.0)
+    assert failed is truth["failed"]
+    assert math.isnan(t_sep)
+    assert math.isnan(t_vent) if not truth["failed"] else t_vent == 0.5
+
+
+@pytest.mark.parametrize("truth", [None, {}, {"failed": "yes"}, {"failed": 1}])
+def test_truth_outcome_without_truth(truth):
+    failed, t_sep, t_vent = _truth_outcome(_raw_truth(truth), 0.0)
+    assert failed is None
+    assert math.isnan(t_sep)
+    assert math.isnan(t_vent)
+    failed, t_sep, t_vent = _truth_outcome(SimpleNamespace(truth=truth, truth_arrays=None), 0.0)
+    assert failed is None
+
+
+def _shifted(raw, offset):
+    """The same lift recorded on a clock ``offset`` s later."""
+    joints = raw.joints.assign(timestamp=raw.joints["timestamp"] + offset)
+    pressure = raw.pressure.assign(timestamp=raw.pressure["timestamp"] + offset)
+    meta = dataclasses.replace(raw.meta, t_motion_start_s=raw.t_motion_start_s + offset)
+    truth = {**raw.truth, "t_fail_s": raw.truth["t_fail_s"] + offset}
+    return dataclasses.replace(
+        raw, meta=meta, joints=joints, pressure=pressure, truth=truth, truth_arrays=None
+    )
+
+
+def test_ingest_does_not_depend_on_the_log_clock(template: Path, robot):
+    """Times are taken from the motion start: a log recorded 1000 s later on the robot's clock
+    gives the same samples, pressure trace and separation time."""
+    raw = dataclasses.replace(read_raw_log(template), truth_arrays=None)
+    assert raw.t_motion_start_s == 0.0
+    late = _shifted(raw, 1000.0)
+    a, b = ingest_lift(raw, robot, CFG), ingest_lift(late, robot, CFG)
+    np.testing.assert_allclose(b.samples["t_s"], a.samples["t_s"], atol=1e-9)
+    np.testing.assert_allclose(b.pressure["t_s"], a.pressure["t_s"], atol=1e-9)
+    assert a.samples["t_s"].iloc[0] == pytest.approx(-0.2)
+    cols = ["q_0", "qdd_3", "s_x", "s_z", "p_kpa"]
+    np.testing.assert_allclose(b.samples[cols], a.samples[cols], atol=1e-6)
+    assert (
+        b.meta["truth_t_fail_s"] == pytest.approx(a.meta["truth_t_fail_s"]) == pytest.approx(0.55)
+    )
+    assert b.meta["duration_s"] == pytest.approx(a.meta["duration_s"])
+
+
+def test_the_lift_row_and_the_assembled_tables(tmp_path: Path, robot):
+    """The lift row: sample count, span of the joint clock, its period, the truth columns; the
+    assembled tables have a fresh 0…n−1 index and typed seed (Int64) and truth (boolean)
+    columns."""
+    make_log(tmp_path / "raw", "lift_a", seed=1, t_fail=0.5)
+    make_log(tmp_path / "raw", "lift_b", seed=2)
+    result = ingest_directories([tmp_path / "raw"], robot, CFG)
+    lifts = result.lifts.set_index("lift_id")
+    for lift_id in ("lift_a", "lift_b"):
+        t = result.samples.loc[result.samples["lift_id"] == lift_id, "t_s"]
+        assert lifts.loc[lift_id, "n_samples"] == len(t)
+        assert lifts.loc[lift_id, "duration_s"] == pytest.approx(t.iloc[-1] - t.iloc[0])
+        assert lifts.loc[lift_id, "joint_period_s"] == pytest.approx(0.008)
+    assert lifts.loc["lift_a", "truth_t_fail_s"] == pytest.approx(0.5)
+    assert "truth_t_vent_s" in result.lifts.columns
+    assert str(result.lifts["seed"].dtype) == "Int64"
+    assert str(result.lifts["truth_failed"].dtype) == "boolean"
+    for frame in (result.samples, result.pressure):
+        assert frame.index.equals(pd.RangeIndex(len(frame)))
+
+
+def test_an_empty_batch_has_typed_empty_tables(tmp_path: Path, robot):
+    (tmp_path / "raw" / "not_a_lift").mkdir(parents=True)
+    result = ingest_directories([tmp_path / "raw"], robot, CFG)
+    assert (result.n_accepted, result.n_rejected) == (0, 1)
+    samples, pressure, lifts = result.samples, result.pressure, result.lifts
+    assert list(samples.columns[:2]) == ["lift_id", "t_s"]
+    assert samples.columns[-1] == "p_kpa"
+    assert list(samples.columns[2:8]) == [f"q_{j}" for j in range(6)]
+    assert pd.api.types.is_string_dtype(samples["lift_id"])
+    assert all(samples[c].dtype == float for c in samples.columns[1:])
+    assert list(pressure.columns) == ["lift_id", "t_s", "p_kpa"]
+    assert pressure["p_kpa"].dtype == float
+    assert pd.api.types.is_string_dtype(pressure["lift_id"])
+    for column in ("lift_id", "n_samples", "duration_s", "joint_period_s", "truth_failed"):
+        assert column in lifts.columns
+    assert "truth_t_fail_s" in lifts.columns
+    assert len(samples) == len(pressure) == len(lifts) == 0
+
+
+def test_a_lift_too_short_to_differentiate_is_rejected_naming_the_file(template: Path, robot):
+    raw = read_raw_log(template)
+    window = CFG.savgol_window
+    short = dataclasses.replace(raw, joints=raw.joints.iloc[: window - 1].reset_index(drop=True))
+    with pytest.raises(LogFormatError) as info:
+        ingest_lift(short, robot, CFG)
+    err = info.value
+    assert (Path(err.file), err.field, err.kind) == (
+        template / JOINTS_FILE,
+        "timestamp",
+        "truncated",
+    )
+    assert err.reason == (
+        f"truncated: {window - 1} joint samples, need at least {window} to differentiate"
+    )
+    exact = dataclasses.replace(raw, joints=raw.joints.iloc[:window].reset_index(drop=True))
+    assert len(ingest_lift(exact, robot, CFG).samples) == window
+
+
+def test_progress_is_shown_only_when_asked(tmp_path: Path, robot, capsys):
+    make_log(tmp_path / "raw", "lift_a", seed=1)
+    ingest_directories([tmp_path / "raw"], robot, CFG)
+    assert capsys.readouterr().err == ""
+    ingest_directories([tmp_path / "raw"], robot, CFG, progress=True)
+    assert "ingest" in capsys.readouterr().err
+
+
+def test_the_batch_passes_its_limits_and_tolerances_to_the_reader(tmp_path: Path, robot):
+    """Explicit joint limits and the configured gap tolerance reach every lift's validation;
+    without limits, the robot's own apply."""
+    make_log(tmp_path / "raw", "lift_a", seed=1)
+    assert ingest_directories([tmp_path / "raw"], robot, CFG).n_accepted == 1
+    tight = JointLimits(np.full(6, -0.1), np.full(6, 0.1), np.full(6, 10.0))
+    result = ingest_directories([tmp_path / "raw"], robot, CFG, limits=tight)
+    assert result.n_accepted == 0
+    assert result.rejected["kind"].item() == "out_of_range"
+    strict = dataclasses.replace(CFG, joint_max_gap_s=0.004)  # below the 8 ms period
+    result = ingest_directories([tmp_path / "raw"], robot, strict)
+    assert (result.n_accepted, result.rejected["kind"].item()) == (0, "truncated")
+    assert "0.0080 s gap" in result.rejected["reason"].item()
+
+
+@pytest.mark.parametrize("source", ["q", "qd"])
+@pytest.mark.parametrize("n", [3, 4, 5, 8, 9, 40])
+def test_derivatives_of_a_short_lift_use_the_largest_odd_window_that_fits(source, n):
+    """Against scipy's Savitzky–Golay filter called with the expected window and order: the
+    configured window (or the largest odd one ≤ n), the order capped one below it, edges fitted
+    (``mode='interp'``); q is differentiated twice, qd once."""
+    rng = np.random.default_rng(n)
+    q, qd = rng.standard_normal((n, 6)), rng.standard_normal((n, 6))
+    cfg = dataclasses.replace(CFG, diff_source=source, savgol_window=11, savgol_polyorder=4)
+    window = min(11, n if n % 2 else n - 1)
+    order = min(4, window - 1)
+    qd_est, qdd_est = estimate_derivatives(q, qd, 0.008, cfg)
+    from scipy.signal import savgol_filter
+
+    expect_qd = savgol_filter(qd, window, order, deriv=0, axis=0, mode="interp")
+    if source == "q":
+        expect_qdd = savgol_filter(q, window, order, deriv=2, delta=0.008, axis=0, mode="interp")
+    else:
+        expect_qdd = savgol_filter(qd, window, order, deriv=1, delta=0.008, axis=0, mode="interp")
+    np.testing.assert_array_equal(qd_est, expect_qd)
+    np.testing.assert_array_equal(qdd_est, expect_qdd)
+
+
+@pytest.mark.parametrize(("source", "n"), [("q", 2), ("qd", 2), ("q", 1)])
+def test_derivatives_need_a_window_of_three(source, n):
+    cfg = dataclasses.replace(CFG, diff_source=source)
+    message = f"too few samples ({n}) to differentiate with a Savitzky–Golay filter"
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        estimate_derivatives(np.zeros((n, 6)), np.zeros((n, 6)), 0.008, cfg)
+
+
+def test_a_first_derivative_order_of_one_is_enough_for_speeds():
+    """diff_source 'qd' needs order ≥ 1 (a line), 'q' order ≥ 2 (a parabola): with window 3 and
+    polyorder 1, speeds are differentiated, positions are refused by the config."""
+    cfg = dataclasses.replace(CFG, diff_source="qd", savgol_window=3, savgol_polyorder=1)
+    t = 0.008 * np.arange(10)
+    qd = np.tile(2.0 * t[:, None], (1, 6))  # constant acceleration 2 rad/s²
+    _, qdd = estimate_derivatives(np.zeros((10, 6)), qd, 0.008, cfg)
+    np.testing.assert_allclose(qdd, 2.0, atol=1e-9)
