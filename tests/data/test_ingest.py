@@ -473,6 +473,10 @@ def test_interp_columns_copies_only_identical_grids():
     moved = _interp_columns(shifted, t, values)
     np.testing.assert_allclose(moved[:-1, 0], 1000.0 * shifted[:-1], rtol=0, atol=1e-9)
     assert moved[-1, 0] == 1000.0  # np.interp holds the end value
+    # on a robot clock far from zero, 0.1 ms off is another grid (no relative tolerance)
+    late = 1000.0 + t
+    moved = _interp_columns(late + 1e-4, late, values)
+    np.testing.assert_allclose(moved[:-1, 0], 1000.0 * (t[:-1] + 1e-4), rtol=0, atol=1e-6)
 
 
 def _truth_raw(**arrays):
@@ -848,3 +852,27 @@ def test_a_first_derivative_order_of_one_is_enough_for_speeds():
     qd = np.tile(2.0 * t[:, None], (1, 6))  # constant acceleration 2 rad/s²
     _, qdd = estimate_derivatives(np.zeros((10, 6)), qd, 0.008, cfg)
     np.testing.assert_allclose(qdd, 2.0, atol=1e-9)
+
+
+def test_a_malformed_truth_file_never_rejects_the_lift(template: Path, robot, caplog):
+    """truth.npz arrays that are not numbers: the lift is ingested without truth or filter
+    error, and a warning names the folder."""
+    raw = read_raw_log(template)
+    bad = {k: np.array(["x"] * 3) for k in ("timestamp", "fine_timestamp", "fine_p_cup_kpa")}
+    lift = ingest_lift(
+        dataclasses.replace(raw, truth_arrays={**raw.truth_arrays, **bad}), robot, CFG
+    )
+    assert lift.filter_error is None
+    assert lift.meta["truth_failed"] is None
+    assert math.isnan(lift.meta["truth_t_fail_s"])
+    assert math.isnan(lift.meta["truth_t_vent_s"])
+    assert len(lift.samples) > 0
+    assert str(template) in caplog.text
+
+
+def test_the_pressure_tolerances_reach_the_reader(tmp_path: Path, robot):
+    make_log(tmp_path / "raw", "lift_a", seed=1)
+    for override in ({"pressure_max_gap_s": 0.001}, {"coverage_tol_s": 1e-6}):
+        result = ingest_directories([tmp_path / "raw"], robot, dataclasses.replace(CFG, **override))
+        assert result.n_accepted == 0, override
+        assert result.n_rejected == 1, override
