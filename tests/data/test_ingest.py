@@ -624,7 +624,7 @@ def test_truth_outcome_separation_and_venting_times_by_hand():
         [
             [101.5, 101.5],  # vented, but before the motion
             [60.0, 60.0],
-            [101.5, 80.0],
+            [101.5, 100.5],  # 1 kPa below: not vented
             [101.5, 101.0],  # both within 0.5 kPa of 101.5: vented
             [101.5, 101.5],
         ]
