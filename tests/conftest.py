@@ -4,9 +4,16 @@
 
 import os
 
+import tqdm
+
 from gompst.gl import prefer_headless_gl
 
 prefer_headless_gl()
+
+# No tqdm monitor thread in a test process: tqdm starts one with its first bar, even a disabled
+# one, and a process that forks while that thread holds tqdm's lock leaves the child deadlocked
+# (mutmut forks a worker per mutant from the process that collected the tests' coverage).
+tqdm.tqdm.monitor_interval = 0
 
 
 def pytest_collection_modifyitems(config, items):
