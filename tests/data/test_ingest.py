@@ -790,12 +790,8 @@ def test_a_lift_too_short_to_differentiate_is_rejected_naming_the_file(template:
     assert len(ingest_lift(exact, robot, CFG).samples) == window
 
 
-def test_progress_is_shown_only_when_asked(tmp_path: Path, robot, capsys, monkeypatch):
-    import tqdm
-
-    # no monitor thread: one left running would hold tqdm's lock across a later fork (mutmut
-    # forks a worker per mutant from the process that ran this test, which then deadlocks)
-    monkeypatch.setattr(tqdm.tqdm, "monitor_interval", 0)
+@pytest.mark.not_per_mutant  # a drawn bar deadlocks mutmut's forked workers on tqdm's lock
+def test_progress_is_shown_only_when_asked(tmp_path: Path, robot, capsys):
     make_log(tmp_path / "raw", "lift_a", seed=1)
     ingest_directories([tmp_path / "raw"], robot, CFG)
     assert capsys.readouterr().err == ""
