@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from gompst.experiments.readme_figures import ResultFiles, format_value, quoted_figures
+from gompst.planner.presets import PRESETS, UOD_PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "benchmarks"
@@ -171,19 +172,9 @@ def _planner(m):
         "d_safe": [0.5, 0.05],
         "regime": "headline",
     }
-    for label, preset, _ in m.runs(
-        [
-            "jgomp",
-            "gompfit-unimodal",
-            "gompfit-multimodal",
-            "gompst",
-            "uod-toppra",
-            "uod-toppra-multimodal",
-        ],
-        [0.5, 0.05],
-    ):
+    for label, preset, _ in m.runs(list(PRESETS), [0.5, 0.05]):
         timings = (
-            {} if preset.startswith("uod") else {"qp_s": 0.1, "linearise_s": 0.05, "compile_s": 0.0}
+            {} if preset in UOD_PRESETS else {"qp_s": 0.1, "linearise_s": 0.05, "compile_s": 0.0}
         )
         rows = [
             {
@@ -191,7 +182,7 @@ def _planner(m):
                 "feasible": True,
                 "motion_time_s": 1.0,
                 "compute_s": 0.2 + 0.01 * k,
-                "qp_solves": 0 if preset.startswith("uod") else 6,
+                "qp_solves": 0 if preset in UOD_PRESETS else 6,
                 **timings,
             }
             for k, p in enumerate(m.PROBLEMS * 2)

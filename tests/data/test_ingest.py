@@ -17,6 +17,7 @@ import pytest
 from datasynth import HOME_Q, INGEST, joint_motion, make_log
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.signal import savgol_filter
 
 from gompst.config import load_params
 from gompst.data.ingest import (
@@ -479,8 +480,9 @@ def test_interp_columns_copies_only_identical_grids():
     np.testing.assert_allclose(moved[:-1, 0], 1000.0 * (t[:-1] + 1e-4), rtol=0, atol=1e-6)
 
 
-def _truth_raw(**arrays):
-    return SimpleNamespace(truth_arrays=arrays)
+def _truth_raw(truth=None, **arrays):
+    """A stand-in for a RawLog's truth: ``truth.json`` contents and ``truth.npz`` arrays."""
+    return SimpleNamespace(truth=truth, truth_arrays=arrays)
 
 
 @pytest.fixture(scope="module")
@@ -610,10 +612,6 @@ def test_summary_statistics_of_a_hand_made_result():
 # ---------------------------------------------------------------- truth, clocks, tables, options
 
 
-def _raw_truth(truth, **arrays):
-    return SimpleNamespace(truth=truth, truth_arrays=arrays or None)
-
-
 def test_truth_outcome_separation_and_venting_times_by_hand():
     """Times from the motion start t0 = 10 s. Venting: the first sample at or after the motion
     start where every cup is within 0.5 kPa of the highest cup pressure (101.5: from 101.0 on,
@@ -631,16 +629,16 @@ def test_truth_outcome_separation_and_venting_times_by_hand():
     )
     truth = {"failed": True, "t_fail_s": 10.125}
     failed, t_sep, t_vent = _truth_outcome(
-        _raw_truth(truth, fine_timestamp=ft, fine_p_cup_kpa=cups), t0
+        _truth_raw(truth, fine_timestamp=ft, fine_p_cup_kpa=cups), t0
     )
     assert (failed, t_sep, t_vent) == (True, 0.125, 0.5)
     # one cup as a 1-D trace; an integer separation time
-    one = _raw_truth({"failed": True, "t_fail_s": 11}, fine_timestamp=ft, fine_p_cup_kpa=cups[:, 1])
+    one = _truth_raw({"failed": True, "t_fail_s": 11}, fine_timestamp=ft, fine_p_cup_kpa=cups[:, 1])
     assert _truth_outcome(one, t0) == (True, 1.0, 0.5)
     # vented exactly at the motion start
     early = cups.copy()
     early[1] = 101.5
-    assert _truth_outcome(_raw_truth(truth, fine_timestamp=ft, fine_p_cup_kpa=early), t0)[2] == 0.0
+    assert _truth_outcome(_truth_raw(truth, fine_timestamp=ft, fine_p_cup_kpa=early), t0)[2] == 0.0
 
 
 @pytest.mark.parametrize(
@@ -667,7 +665,7 @@ def test_truth_outcome_separation_and_venting_times_by_hand():
     ],
 )
 def test_truth_outcome_without_a_venting_time(truth, arrays):
-    failed, t_sep, t_vent = _truth_outcome(_raw_truth(truth, **arrays), 10.0)
+    failed, t_sep, t_vent = _truth_outcome(_truth_raw(truth, **arrays), 10.0)
     assert (failed, t_sep) == (True, 0.125)
     assert math.isnan(t_vent)
 
@@ -686,7 +684,7 @@ def test_truth_outcome_without_a_separation_time(truth):
         "fine_timestamp": 10.0 + np.array([0.0, 0.5]),
         "fine_p_cup_kpa": np.array([[60.0, 60.0], [101.5, 101.5]]),
     }
-    failed, t_sep, t_vent = _truth_outcome(_raw_truth(truth, **arrays), 10.0)
+    failed, t_sep, t_vent = _truth_outcome(_truth_raw(truth, **arrays), 10.0)
     assert failed is truth["failed"]
     assert math.isnan(t_sep)
     assert math.isnan(t_vent) if not truth["failed"] else t_vent == 0.5
@@ -694,7 +692,7 @@ def test_truth_outcome_without_a_separation_time(truth):
 
 @pytest.mark.parametrize("truth", [None, {}, {"failed": "yes"}, {"failed": 1}])
 def test_truth_outcome_without_truth(truth):
-    failed, t_sep, t_vent = _truth_outcome(_raw_truth(truth), 0.0)
+    failed, t_sep, t_vent = _truth_outcome(_truth_raw(truth), 0.0)
     assert failed is None
     assert math.isnan(t_sep)
     assert math.isnan(t_vent)
@@ -826,8 +824,6 @@ def test_derivatives_of_a_short_lift_use_the_largest_odd_window_that_fits(source
     window = min(11, n if n % 2 else n - 1)
     order = min(4, window - 1)
     qd_est, qdd_est = estimate_derivatives(q, qd, 0.008, cfg)
-    from scipy.signal import savgol_filter
-
     expect_qd = savgol_filter(qd, window, order, deriv=0, axis=0, mode="interp")
     if source == "q":
         expect_qdd = savgol_filter(q, window, order, deriv=2, delta=0.008, axis=0, mode="interp")

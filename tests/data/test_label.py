@@ -898,7 +898,7 @@ def test_a_loss_at_the_last_sample_is_confirmed_by_a_zero_confirmation_time():
     end that recovers is not."""
     t = np.arange(-0.25, 1.0, 0.125)  # exact in binary; 3 pre-motion samples at −0.25 … 0
     p = np.full(t.shape, 70.0)
-    p[-1] = 100.0  # the median's mirror keeps the last sample: pf[-1] = median(p[-2], 100, p[-2])
+    p[-1] = 100.0  # no median filter (median_samples 1): the last sample alone is lost
     det = _det(confirm_s=0.0, median_samples=1)
     d = det.detect(t, p)
     assert (d.status, d.p_end_kpa) == ("failed", 100.0)
